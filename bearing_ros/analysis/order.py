@@ -94,11 +94,6 @@ def angle_from_tacho(pulse_times_s: np.ndarray, t_s: np.ndarray,
     return np.where(t > p[-1], revs[-1] + (t - p[-1]) * last, angle)
 
 
-def speed_from_angle(angle_rev: np.ndarray, fs_hz: float) -> np.ndarray:
-    """Shaft speed of every sample, rev/s, from its angle (central differences)."""
-    return np.gradient(np.asarray(angle_rev, dtype=float), 1.0 / fs_hz)
-
-
 def track_speed(x: np.ndarray, fs_hz: float, order: float, band_hz: tuple[float, float], *,
                 frame_s: float = 0.25, max_step: float = 0.05) -> np.ndarray:
     """Tacholess: the shaft speed of every sample, rev/s, from a line of known ``order``.

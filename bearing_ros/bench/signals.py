@@ -13,8 +13,9 @@ so a run-up or a coast-down moves every line with the speed while the fault orde
   every second (inner-race) strike ``inner_strike`` times as strong (a weaker path to the sensor).
 - ``normal``: noise alone.
 
-Used by ``bearing-ros bench-monitor --diagnosis`` and the tests of the order tracking; they are
-synthetic signals, so results on them are self-consistency checks of the diagnosis, not accuracy.
+Used by the tests of the order tracking (``bench-monitor --diagnosis`` simulates the model);
+they are synthetic signals, so results on them are self-consistency checks of the diagnosis, not
+accuracy.
 """
 
 from __future__ import annotations

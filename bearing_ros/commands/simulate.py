@@ -78,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
     if rig.sensor_gain == 1.0:
         accel = simulate(model, args.duration_s, args.fs, noise_rms=noise_rms, **options)
     else:  # the gain acts on the acceleration, the noise comes after it
-        accel = sensor_output(simulate(model, args.duration_s, args.fs, **options),
-                              rig.sensor_gain, noise_rms, noise_generator(seed))
+        clean = clean if args.snr_db is not None else \
+            simulate(model, args.duration_s, args.fs, **options)
+        accel = sensor_output(clean, rig.sensor_gain, noise_rms, noise_generator(seed))
     meta = {
         "fs_hz": args.fs,
         "units": {"accel": "m/s^2", "t": "s"},

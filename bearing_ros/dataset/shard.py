@@ -9,7 +9,8 @@ This is what a Dask task runs (:func:`run_shard`); it needs nothing but its
 with ``a`` the simulated sensor acceleration (m/s^2, lock-step blocks through
 :func:`~bearing_ros.physics.batch.simulate_batch`, lone records and those with cage slip through
 :func:`~bearing_ros.physics.integrator.simulate` seeded with the record's seed) and ``n`` white
-Gaussian noise from ``SeedSequence((seed, NOISE_STREAM))``, a stream apart from the integrator's.
+Gaussian noise from :func:`~bearing_ros.physics.rig.noise_generator` (``SeedSequence((seed,
+NOISE_STREAM))``), a stream apart from the integrator's.
 The indicators are those the monitor computes (:func:`~bearing_ros.analysis.diagnostics.analyze`
 with the default settings) on the vertical axis ``y`` as stored.
 
@@ -35,6 +36,7 @@ from ..analysis.diagnostics import DiagnosticsConfig, analyze, feature_names
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
+from ..physics.rig import noise_generator, sensor_output
 from .plan import Unit
 from .spec import OPERATING_QUANTITIES, STRUCTURE_QUANTITIES
 
@@ -42,8 +44,6 @@ FORMAT = 1
 """Version of the shard and manifest layout."""
 META_KEY = b"bearing_ros.dataset"
 """Parquet key-value metadata entry holding a file's identity (JSON)."""
-NOISE_STREAM = 1
-"""Second entropy word of a record's noise stream, ``SeedSequence((seed, NOISE_STREAM))``."""
 FAULT_COLUMNS = ("fault_call", "fault_confidence")
 """The monitor's fault call on the record and its confidence, beside the indicators."""
 SIGNAL_COLUMNS = CHANNELS
@@ -127,12 +127,9 @@ def record_model(bearing: Bearing, condition: str, values: dict[str, float]) -> 
 
 
 def add_sensor(a: np.ndarray, seed: int, sensor_gain: float, noise_rms: float) -> np.ndarray:
-    """``sensor_gain * a`` plus the record's white noise of RMS ``noise_rms`` (m/s^2), (2, n)."""
-    out = sensor_gain * a
-    if noise_rms > 0:
-        rng = np.random.default_rng(np.random.SeedSequence((int(seed), NOISE_STREAM)))
-        out += noise_rms * rng.standard_normal(a.shape)
-    return out
+    """``sensor_gain * a`` plus the record's white noise of RMS ``noise_rms`` (m/s^2), (2, n):
+    the rig's sensor (:func:`~bearing_ros.physics.rig.sensor_output`) with its noise stream."""
+    return sensor_output(a, sensor_gain, noise_rms, noise_generator(seed))
 
 
 def simulate_rows(task: ShardTask, together: bool = False) -> np.ndarray:

@@ -31,7 +31,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -41,14 +41,14 @@ from ..analysis.diagnostics import DiagnosticsConfig, min_duration_s
 from ..physics.bearing import BearingError, fault_frequencies, get_bearing
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.model import CONDITIONS, OPERATING_LIMITS, Operating, Structure
+from ..physics.rig import STRUCTURE_KEYS, SWITCHES
 
 OPERATING_QUANTITIES: tuple[str, ...] = tuple(OPERATING_LIMITS)
 """The numeric :class:`Operating` fields: rpm, load_n, clearance_um, defect_width_mm, ..."""
 SIGNAL_QUANTITIES: tuple[str, ...] = ("noise_rms", "cage_slip", "sensor_gain")
 """What the dataset adds to the simulated acceleration: noise, cage slip, sensor gain."""
-STRUCTURE_QUANTITIES: tuple[str, ...] = tuple(f.name for f in fields(Structure)
-                                               if f.type != "bool")
-"""The :class:`Structure` fields (masses, stiffnesses, damping, elastic constants)."""
+STRUCTURE_QUANTITIES: tuple[str, ...] = tuple(k for k in STRUCTURE_KEYS if k not in SWITCHES)
+"""The numeric :class:`Structure` fields (masses, stiffnesses, damping, elastic constants)."""
 QUANTITIES: tuple[str, ...] = OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}

@@ -142,7 +142,7 @@ class Settings:
         if previous is not None and previous.rig_file == rig_file:
             filed = previous.filed_rig
         else:
-            filed = load_rig_file(rig_file) if rig_file else Rig()
+            filed = load_rig_file(rig_file)
         settings = cls(operating, bearing, values["fs_hz"], values["chunk_s"],
                        values["noise_rms"], values["cage_slip"], values["seed"],
                        values["realtime"], values["rpm_ramp_s"],

@@ -115,7 +115,7 @@ def _parameters(model: Model, step_s: float) -> np.ndarray:
     p[_N_BALLS] = model.n_balls
     p[_H] = step_s
     p[_INV_MS], p[_INV_MH], p[_INV_MR] = (1 / m for m in model.masses)
-    p[_REACTION] = 0.0 if s.paper_housing else 1.0
+    p[_REACTION] = s.housing_reaction
     return p
 
 
@@ -141,12 +141,13 @@ class KernelState:
         istate: (5,) int64: index of the ball nearest the spall; 1 while that ball is over the
             spall, else 0; index of the next unused value of the slip buffer; number of contact
             events located so far; contact-damping flags (bit i set: ball i's damping is on).
-        p: (31,) float64 parameters, SI: masses kg, stiffnesses N/m, damping N s/m, the contact
+        p: (32,) float64 parameters, SI: masses kg, stiffnesses N/m, damping N s/m, the contact
             stiffness N/m^1.5 and damping N s/m, half the clearance m, load N, cage, phase
             and shaft speeds rad/s, spall depth m and half angle rad, ball count, the step h s,
             inverse masses 1/kg, the phase's period rad, how the nearest ball moves per period,
             the cage speed per unit slip rad/s, the speed ratios, and the geometric spall's
-            flag, ball and arc radii m and floor half-angle rad (the layout of the module's
+            flag, ball and arc radii m and floor half-angle rad, and the housing's share of the
+            sensor mount's force (1; 0: ``Structure.paper_housing``) (the layout of the module's
             ``_MS`` ... constants).
         offsets: (2, N_b) float64, cos and sin of the ball offsets 2 pi i / N_b around the cage.
     """
@@ -407,6 +408,8 @@ def _rk_step(y: np.ndarray, c0: float, s0: float, tau: float, rot: np.ndarray, p
     (``_RK_ZEROS`` lists the others) written out, so that nothing is multiplied by zero.
 
     The cage starts at angle (c0, s0); ``rot[j] = (cos, sin)(omega c_j tau)`` turns it to stage j.
+    ``geometric``: a geometric spall, whose drop at stage j is ``depths[j]`` (m; else the step
+    depth of ``p``).
     """
     p = _scalars(p)
     a = _RK_A

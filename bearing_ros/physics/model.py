@@ -121,6 +121,12 @@ class Structure:
     poisson: float = 0.3
     paper_housing: bool = False
 
+    @property
+    def housing_reaction(self) -> float:
+        """The housing's share of the sensor mount's force: 1, or 0 with :attr:`paper_housing`
+        (the paper's eqs (3)-(4) as printed)."""
+        return 0.0 if self.paper_housing else 1.0
+
 
 @dataclass(frozen=True)
 class Operating:
@@ -399,7 +405,7 @@ def mass_stiffness_damping(model: Model, state: np.ndarray, t: float = 0.0,
             cc += model.c_contact * np.outer(n, n)
     eye = np.eye(2)
 
-    reaction = 0.0 if s.paper_housing else 1.0  # the housing's share of the mount's force
+    reaction = s.housing_reaction
 
     def assemble(contact: np.ndarray, housing: float, sensor: float) -> np.ndarray:
         out = np.zeros((6, 6))

@@ -60,9 +60,8 @@ def rhs(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
     vs, vh, vr = y[6:8], y[8:10], y[10:12]
     sensor = s.sensor_stiffness_n_per_m * (xh - xr) + s.sensor_damping_ns_per_m * (vh - vr)
     acc_s = (-f - np.array([0.0, model.load])) / m_s
-    reaction = np.zeros(2) if s.paper_housing else sensor  # the paper's eqs (3)-(4) as printed
     acc_h = (f - s.housing_stiffness_n_per_m * xh - s.housing_damping_ns_per_m * vh
-             - reaction) / m_h
+             - s.housing_reaction * sensor) / m_h
     acc_r = sensor / m_r
     return np.concatenate([vs, vh, vr, acc_s, acc_h, acc_r])
 

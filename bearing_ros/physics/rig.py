@@ -104,13 +104,16 @@ def sensor_output(a: np.ndarray, sensor_gain: float, noise_rms: float,
     return out
 
 
-def load_rig_file(path: str | Path) -> Rig:
-    """The rig of a structure file (see the module docstring).
+def load_rig_file(path: str | Path | None) -> Rig:
+    """The rig of a structure file (see the module docstring); no path (``None`` or ``""``, as
+    the parameters and options say it): the paper's rig, gain 1.
 
     Raises:
         ValueError: one line naming the file (and the key) when it is unreadable, not a mapping,
             holds an unknown key or a value out of range.
     """
+    if not path:
+        return Rig()
     data = load_yaml(path)
     if data is None:
         data = {}

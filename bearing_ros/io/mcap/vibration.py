@@ -102,7 +102,8 @@ class StreamMessage:
     Attributes:
         kind: ``"meta"`` (a ``vibration/meta`` string, ``data`` its text), ``"chunk"`` (a
             ``vibration`` message, ``data`` its serialized CDR) or ``"speed"`` (a
-            ``vibration/speed`` message, the shaft speed of a chunk's samples, serialized CDR).
+            ``vibration/speed`` message, the shaft speed of a chunk's samples in rev/min, serialized
+            CDR).
         data: see ``kind``.
         log_time_ns, publish_time_ns: as in :class:`~.reader.LogMessage`.
     """
