@@ -11,14 +11,15 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from bearing_ros.analysis.diagnostics import analyze
 from bearing_ros.cli import main
-from bearing_ros.physics.bearing import get_bearing
+from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.study.figures import FIGURES
 from bearing_ros.study.sweep import (PAPER_CONDITIONS, QUICK_AXES, TRACKED, Grid, columns,
-                                     indicator_ranking, parse_axis, parse_conditions, run_sweep,
-                                     spearman_summary)
+                                     indicator_ranking, other_definitions, parse_axis,
+                                     parse_conditions, run_sweep, spearman_summary, sweep_config)
 
 # --- grid ---------------------------------------------------------------------------------------
 
@@ -121,6 +122,25 @@ def test_ranking_prefers_consistent_direction() -> None:
 
 
 # --- the run ------------------------------------------------------------------------------------
+
+def test_the_other_definitions_against_closed_forms() -> None:
+    """An AM tone ``(1 + m cos(2 pi f_o t)) cos(2 pi f_c t)``, f_o the BPFO, f_c inside the
+    sweep's band: its envelope ``1 + m cos`` has the BPFO line m in the plain envelope spectrum
+    (the squared envelope's is 2m); the full-band centroid of a carrier with two sidebands of
+    m/2 is f_c, and the 0-2 kHz centroid knows nothing of it."""
+    fs, m, fc, f_o = 25600.0, 0.3, 7000.0, 90.0  # 2 s: the line on a bin, no scalloping
+    bearing = get_bearing("6206")
+    rpm = 1500.0 * f_o / fault_frequencies(bearing, 1500.0).bpfo_hz
+    t = np.arange(int(2 * fs)) / fs
+    x = (1 + m * np.cos(2 * np.pi * f_o * t)) * np.cos(2 * np.pi * fc * t)
+    config = sweep_config(fs)
+    squared = analyze(x, fs, bearing, rpm, config)
+    got = other_definitions(x, fs, squared, bearing, rpm, config)
+    assert got["plain_envelope_bpfo_amp"] == pytest.approx(m, rel=0.05)
+    assert got["plain_envelope_bpfi_amp"] < 0.01 * m
+    assert got["centroid_full_hz"] == pytest.approx(fc, rel=0.01)
+    assert squared.features["bpfo_amp"] == pytest.approx(2 * m, rel=0.05)
+
 
 def test_sweep_record_is_the_integrators_settled_stream() -> None:
     """The analysed record is simulate()'s vertical axis after the same settling time."""

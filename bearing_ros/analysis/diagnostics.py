@@ -289,6 +289,15 @@ def squared_envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float,
     return _line_spectrum(env, fs_env)
 
 
+def plain_envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]
+                            ) -> Spectrum:
+    """Envelope spectrum of ``x`` band-passed to ``band_hz``, in signal units: the amplitude
+    spectrum of the envelope ``|z|`` (the square root of :func:`band_envelope`), the form of the
+    older literature; the monitor uses :func:`squared_envelope_spectrum`."""
+    env, fs_env = band_envelope(x, fs_hz, band_hz)
+    return _line_spectrum(np.sqrt(env), fs_env)
+
+
 def envelope_order_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float],
                             angle_rev: np.ndarray, x_fft: np.ndarray | None = None
                             ) -> tuple[Spectrum, float]:
@@ -484,8 +493,12 @@ def nominal_lines(freqs: FaultFrequencies) -> dict[str, float]:
             for fam in LINE_FAMILIES for h in (1, 2)}
 
 
+SPEED_AGREEMENT = 0.003
+"""Relative difference below which two speed factors are the same speed."""
+
+
 def speed_candidates(lines: Iterable[Line], nominal: Mapping[str, float], min_ratio: float,
-                     agreement: float = 0.003, most: int = 3) -> list[float]:
+                     agreement: float = SPEED_AGREEMENT, most: int = 3) -> list[float]:
     """Speed factors (measured / nominal shaft speed) the lines that stand out propose, the
     best supported first (at most ``most``; ``[1.0]`` when no line stands out).
 
@@ -508,12 +521,6 @@ def speed_candidates(lines: Iterable[Line], nominal: Mapping[str, float], min_ra
         if all(abs(centre - c) > agreement * c for c in out):
             out.append(centre)
     return out[:most]
-
-
-def refine_speed(lines: Iterable[Line], nominal: Mapping[str, float], min_ratio: float,
-                 agreement: float = 0.003) -> float:
-    """The best supported of :func:`speed_candidates` (1.0 when no line stands out)."""
-    return speed_candidates(lines, nominal, min_ratio, agreement)[0]
 
 
 def _search(ses: Spectrum, freqs: FaultFrequencies, config: DiagnosticsConfig) -> _LineSearch:
@@ -556,19 +563,21 @@ def fault_lines(ses: Spectrum, freqs: FaultFrequencies,
 
     The speed factor multiplies the nominal shaft frequency to give the measured one: of the
     :func:`speed_candidates` the first pass proposes and the nominal speed, the one at which a
-    fault family's evidence
-    (:func:`line_score`: its fundamental and its best confirming line) is strongest. One line
-    can propose a wrong speed where it sits on another family's harmonic or sideband (on the
-    6206 at 900 rpm BPFI - 3 fr lies 1.2 % from BSF, on the 6205 2 BPFI 0.4 % from 3 BPFO); a
-    family's fundamental with its confirming lines rarely can. With ``refine`` False (the speed
-    was measured: a speed channel) it is 1 and the lines are searched within ``fine_tolerance``
-    of the nominal positions.
+    fault family's evidence (:meth:`_Evidence.line_score`: its fundamental and its best
+    confirming line) is strongest. One line can propose a wrong speed where it sits on another
+    family's harmonic or sideband (on the 6206 at 900 rpm BPFI - 3 fr lies 1.2 % from BSF, on
+    the 6205 2 BPFI 0.4 % from 3 BPFO); a family's fundamental with its confirming lines rarely
+    can. With ``refine`` False (the speed was measured: a speed channel) it is 1 and the lines
+    are searched within ``fine_tolerance`` of the nominal positions.
     """
     search = _search(ses, freqs, config)
     nominal = nominal_lines(freqs)
-    proposing = [ln for ln in first_pass(ses, freqs, config, search) if ln.name in PROPOSING]
-    candidates = speed_candidates(proposing, nominal, config.detect_ratio) if refine else [1.0]
-    if all(abs(c - 1.0) > 0.003 for c in candidates):  # the nominal speed competes too
+    candidates = [1.0]
+    if refine:  # the first pass only proposes speeds
+        proposing = [ln for ln in first_pass(ses, freqs, config, search)
+                     if ln.name in PROPOSING]
+        candidates = speed_candidates(proposing, nominal, config.detect_ratio)
+    if all(abs(c - 1.0) > SPEED_AGREEMENT for c in candidates):  # the nominal speed too
         candidates.append(1.0)
     best = None
     for speed in candidates:
@@ -645,6 +654,13 @@ class _Evidence:
         self._fundamental: dict[str, Line | None] = {}
 
     def explained(self, line: Line, fault: str, above: float) -> bool:
+        """Whether ``line`` belongs to another family than ``fault`` whose strongest
+        fundamental is seen and stands higher than ``above`` (a :func:`detection` margin): it
+        sits (within ``fine_tolerance``, at least the line's bin) on a harmonic ``k f1`` or a
+        sideband ``k f1 -/+ j f_m`` of it (:data:`HARMONICS_EXPLAINED`,
+        :data:`SIDEBANDS_EXPLAINED`), or, for the ball family, where it was searched
+        (``expected_hz``) is a harmonic of the cage frequency (the comb of the cage's bursts;
+        BPFO is its N_b-th)."""
         lines, config = self.lines, self.config
         cage = lines["ftf"].expected_hz
         tolerance = max(config.fine_tolerance * line.freq_hz, line.bin_hz)
@@ -674,6 +690,9 @@ class _Evidence:
         return self._fundamental[fault]
 
     def confirming_ratio(self, fault: str) -> float:
+        """The best ratio among a fault's confirming lines, leaving out its fundamental and any
+        line that another family whose fundamental stands higher explains
+        (:meth:`explained`)."""
         own = self.fundamental(fault)
         if own is None:
             return 0.0
@@ -686,6 +705,9 @@ class _Evidence:
         return best
 
     def line_score(self, fault: str) -> float:
+        """Evidence for one fault: log of its fundamental's ratio (:func:`fundamental`), plus
+        half the log of its best confirming line (:meth:`confirming_ratio`) when that passes
+        ``confirm_ratio``."""
         own = self.fundamental(fault)
         if own is None:
             return 0.0
@@ -694,36 +716,12 @@ class _Evidence:
             (0.5 * math.log(r2) if r2 >= self.config.confirm_ratio else 0.0)
 
 
-def explained(line: Line, fault: str, lines: Mapping[str, Line], above: float,
-              config: DiagnosticsConfig) -> bool:
-    """Whether ``line`` belongs to another family than ``fault`` whose strongest fundamental is
-    seen and stands higher than ``above`` (a :func:`detection` margin): it sits (within
-    ``fine_tolerance``, at least the line's bin) on a harmonic ``k f1`` or a sideband
-    ``k f1 -/+ j f_m`` of it (:data:`HARMONICS_EXPLAINED`, :data:`SIDEBANDS_EXPLAINED`), or,
-    for the ball family, where it was searched (``expected_hz``) is a harmonic of the cage
-    frequency (the comb of the cage's bursts; BPFO is its N_b-th)."""
-    return _Evidence(lines, config).explained(line, fault, above)
-
-
 def fundamental(lines: Mapping[str, Line], fault: str,
                 config: DiagnosticsConfig = DiagnosticsConfig()) -> Line | None:
     """The line of :data:`FAULT_FUNDAMENTALS` that stands highest (:func:`detection`) among
-    those no other family explains (:func:`explained`); None when another family explains them
-    all (the fault then has no evidence of its own)."""
+    those no other family explains (:meth:`_Evidence.explained`); None when another family
+    explains them all (the fault then has no evidence of its own)."""
     return _Evidence(lines, config).fundamental(fault)
-
-
-def confirming_ratio(lines: Mapping[str, Line], fault: str, config: DiagnosticsConfig) -> float:
-    """The best ratio among a fault's confirming lines, leaving out its fundamental and any line
-    that another family whose fundamental stands higher explains (:func:`explained`)."""
-    return _Evidence(lines, config).confirming_ratio(fault)
-
-
-def line_score(lines: Mapping[str, Line], fault: str, config: DiagnosticsConfig) -> float:
-    """Evidence for one fault: log of its fundamental's ratio (:func:`fundamental`), plus half
-    the log of its best confirming line (:func:`confirming_ratio`) when that passes
-    ``confirm_ratio``."""
-    return _Evidence(lines, config).line_score(fault)
 
 
 def _logistic(z: float) -> float:
@@ -738,7 +736,7 @@ class FaultDecision:
         fault: one of :data:`FAULTS`.
         confidence: 0-1, how clearly the lines support the call (for ``none``: how clearly no
             family stands out).
-        scores: :func:`line_score` per fault.
+        scores: :meth:`_Evidence.line_score` per fault.
     """
 
     fault: str

@@ -12,7 +12,10 @@ direction, as the monitor does), in m/s^2. The study's questions:
   line amplitudes ``<line>_amp`` in (m/s^2)^2 and their ratios to background), and the amplitudes of
   the shaft, BPFO and BPFI lines in the plain amplitude spectrum of the whole record,
   ``spectrum_<line>_amp`` in m/s^2 (:func:`spectrum_line_amplitudes`, an adapter over the
-  diagnostics' spectrum and line search).
+  diagnostics' spectrum and line search), and the definitions a paper's claim may rest on
+  instead of the monitor's (:func:`other_definitions`): the BPFO and BPFI lines of the plain
+  envelope spectrum (``|z|``, not ``|z|^2``), ``plain_envelope_<line>_amp`` in m/s^2, and the
+  spectral centroid over the full band 0-fs/2, ``centroid_full_hz`` (the monitor's is 0-2 kHz).
 * **Per indicator and condition** (the JSON summary): the Spearman rank correlation of the
   indicator with clearance over the clearance axis, at every (speed, load) of the grid, and its
   summary over those points. :func:`indicator_ranking` orders the indicators by the magnitude of
@@ -44,9 +47,10 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..analysis.diagnostics import (INDICATORS, Analysis, DiagnosticsConfig, amplitude_spectrum,
-                                    analyze, default_resonance_band, fault_lines, feature_names,
-                                    min_duration_s)
+from ..analysis.diagnostics import (INDICATORS, Analysis, DiagnosticsConfig, Moments,
+                                    amplitude_spectrum, analyze, default_resonance_band,
+                                    fault_lines, feature_names, indicators, min_duration_s,
+                                    plain_envelope_spectrum)
 from ..io.stream import CHANNELS
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.bearing import Bearing, fault_frequencies
@@ -79,13 +83,20 @@ SPECTRUM_LINES: tuple[str, ...] = ("fr", "bpfo", "bpfi")
 """Lines whose plain-spectrum amplitude is added to each case (``spectrum_<line>_amp``)."""
 TIME_DOMAIN: tuple[str, ...] = ("rms", "kurtosis", "crest_factor", "peak")
 """Tracked indicators computed from the waveform; every other tracked one is spectral."""
+PLAIN_ENVELOPE_LINES: tuple[str, ...] = ("bpfo", "bpfi")
+"""Lines whose plain-envelope amplitude is added to each case (``plain_envelope_<line>_amp``)."""
+DEFINITIONS: tuple[str, ...] = (*(f"plain_envelope_{n}_amp" for n in PLAIN_ENVELOPE_LINES),
+                                "centroid_full_hz")
+"""The other definitions' columns (:func:`other_definitions`)."""
 TRACKED: tuple[str, ...] = INDICATORS + ("fr_amp", "bpfo_amp", "bpfi_amp") + tuple(
-    f"spectrum_{name}_amp" for name in SPECTRUM_LINES)
+    f"spectrum_{name}_amp" for name in SPECTRUM_LINES) + DEFINITIONS
 """Indicators whose rank correlation with clearance the summary reports."""
 UNITS: dict[str, str] = {
     "rms": "m/s^2", "peak": "m/s^2", "kurtosis": "1", "crest_factor": "1", "entropy": "1",
     "centroid_hz": "Hz", "fr_amp": "(m/s^2)^2", "bpfo_amp": "(m/s^2)^2", "bpfi_amp": "(m/s^2)^2",
     **{f"spectrum_{name}_amp": "m/s^2" for name in SPECTRUM_LINES},
+    **{f"plain_envelope_{name}_amp": "m/s^2" for name in PLAIN_ENVELOPE_LINES},
+    "centroid_full_hz": "Hz",
 }
 """Unit of every tracked indicator (envelope lines are squared-envelope amplitudes)."""
 STRONG_RHO = 0.8
@@ -231,6 +242,20 @@ def spectrum_line_amplitudes(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm:
     return {f"spectrum_{name}_amp": lines[name].amplitude for name in SPECTRUM_LINES}
 
 
+def other_definitions(x: np.ndarray, fs_hz: float, analysis: Analysis, bearing: Bearing,
+                      rpm: float, config: DiagnosticsConfig) -> dict[str, float]:
+    """The :data:`DEFINITIONS` of ``x`` (``analysis`` its :func:`~bearing_ros.analysis.
+    diagnostics.analyze` with ``config``): the :data:`PLAIN_ENVELOPE_LINES` in the plain
+    envelope spectrum of ``config``'s band (:func:`~bearing_ros.analysis.diagnostics.
+    plain_envelope_spectrum`, the same line search as the squared one), m/s^2, and the spectral
+    centroid of the analysis' Welch amplitude spectrum over 0 .. fs/2, Hz."""
+    lines, _ = fault_lines(plain_envelope_spectrum(x, fs_hz, config.band_hz),
+                           fault_frequencies(bearing, rpm), config)
+    full = indicators(Moments.of(x), analysis.spectrum, None)
+    return {**{f"plain_envelope_{n}_amp": lines[n].amplitude for n in PLAIN_ENVELOPE_LINES},
+            "centroid_full_hz": full["centroid_hz"]}
+
+
 def case_row(operating: Operating, analysis: Analysis,
              extra: Mapping[str, float]) -> dict[str, Any]:
     """One CSV row: the case, the fault call, every diagnostics feature and ``extra``."""
@@ -243,7 +268,7 @@ def case_row(operating: Operating, analysis: Analysis,
 def columns() -> list[str]:
     """The CSV header, in :func:`case_row` order."""
     return [*KEYS, "fault", "fault_confidence", *feature_names(),
-            *(f"spectrum_{name}_amp" for name in SPECTRUM_LINES)]
+            *(f"spectrum_{name}_amp" for name in SPECTRUM_LINES), *DEFINITIONS]
 
 
 # --- the run ------------------------------------------------------------------------------------
@@ -324,7 +349,8 @@ def run_sweep(grid: Grid, bearing: Bearing, *, duration_s: float = DEFAULT_DURAT
         t1 = time.perf_counter()
         for op, x in zip(block, signals):
             analysis = analyze(x, fs_hz, bearing, op.rpm, config)
-            extra = spectrum_line_amplitudes(x, fs_hz, bearing, op.rpm, config)
+            extra = {**spectrum_line_amplitudes(x, fs_hz, bearing, op.rpm, config),
+                     **other_definitions(x, fs_hz, analysis, bearing, op.rpm, config)}
             result.rows.append(case_row(op, analysis, extra))
             if (op.rpm, op.load_n) == (ref_rpm, ref_load):
                 result.reference_analyses[(op.condition, op.clearance_um)] = analysis
