@@ -127,6 +127,16 @@ def test_iso_class(clearance: float, expected: str) -> None:
     assert estimator.iso_class(clearance, B6206) == expected
 
 
+@pytest.mark.parametrize("low, high, expected", [
+    (40.0, 42.0, "C4/C5"), (31.0, 40.0, "C4/C5"), (45.0, 50.0, "C5"), (0.0, 93.5,
+                                                                        "below C2 to beyond C5"),
+    (12.0, 25.0, "CN to C4"), (55.0, 70.0, "beyond C5")])
+def test_the_iso_class_of_an_interval_is_every_class_it_reaches(low, high, expected) -> None:
+    """The demo printed "C4/C5" for 41 um [0, 93.5]: the interval, not the point, says which
+    classes the bearing may be in."""
+    assert estimator.iso_class((low + high) / 2, B6206, low, high) == expected
+
+
 @pytest.mark.parametrize("fault, confidence, clearance, level", [
     ("none", 0.99, 15.0, "OK"),
     ("none", 0.99, 25.0, "WARN"),      # above CN (20 um)

@@ -35,6 +35,12 @@ widths :data:`WIDTH_OFFSETS_MM` around the stated one (each a curve of the store
 columns are the stated width's), linear in width between them, and the estimate profiles the
 clearance over the width (and estimates the width).
 
+**A baseline** (:class:`Baseline`, :meth:`Surface.baseline`): a window of the rig at a known
+clearance gives the offset of its indicators from the surface there, which
+:meth:`Surface.cost` carries to every clearance; the nuisance columns then only enter through
+how they change the indicators between the baseline's clearance and another
+(:mod:`bearing_ros.analysis.estimator` says how the estimate uses it).
+
 A :class:`Calibrator` makes curves on demand and keeps them in the store it is given
 (:mod:`bearing_ros.analysis.store`: memory, or disk shared between processes), keyed by
 :func:`calibration_key`: the operating point, the settings, a hash of every source file the curves
@@ -216,6 +222,12 @@ class CalibrationSettings:
     width_offsets_mm: tuple[float, ...] = WIDTH_OFFSETS_MM
 
 
+EXACT_RIG = CalibrationSettings(nuisances=(), gain_prior=0.0, width_offsets_mm=(0.0,))
+"""The settings of a rig taken as exactly the model: no nuisances, the gain known, the stated spall
+width only (the estimator before issue 11). Only for a self-consistency check: on a real rig it
+states a wrong clearance with a tight interval."""
+
+
 CURVE_SOURCES: tuple[str, ...] = ("physics/bearing.py", "physics/model.py", "physics/kernels.py",
                                    "physics/integrator.py", "physics/batch.py",
                                    "analysis/diagnostics.py", "analysis/calibration.py")
@@ -242,9 +254,14 @@ def source_hash(sources: tuple[str, ...] = CURVE_SOURCES) -> str:
 def calibration_key(point: OperatingPoint, condition: str,
                     settings: CalibrationSettings) -> str:
     """A stable hex key of everything a curve depends on."""
-    text = json.dumps({"format": CALIBRATION_FORMAT, "code": source_hash(),
-                       "condition": condition, "point": _jsonable(asdict(point)),
-                       "settings": _jsonable(asdict(settings))}, sort_keys=True)
+    return _key({"format": CALIBRATION_FORMAT, "condition": condition, "point": asdict(point),
+                 "settings": asdict(settings)})
+
+
+def _key(parts: Mapping[str, Any]) -> str:
+    """A stable hex key of ``parts`` (dataclasses as :func:`~dataclasses.asdict`) and of the
+    code (:func:`source_hash`)."""
+    text = json.dumps(_jsonable({**parts, "code": source_hash()}), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -273,6 +290,19 @@ def _inverses(cov: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray],
     logdets = [np.linalg.slogdet(c)[1] for c in (cov, free)]
     return ((np.linalg.inv(cov), np.linalg.inv(free)),
             (logdets[0] - logdets[0].min(), logdets[1] - logdets[1].min()))
+
+
+def _weights(slope: np.ndarray, cov: np.ndarray, gain_free: bool) -> dict[str, float]:
+    """Each indicator's share of the Fisher information about the clearance, ``slope**2`` over
+    its marginal variance, averaged over the grid (``slope`` (..., k), ``cov`` (..., k, k));
+    ``gain_free``: ``log(rms)`` counts for nothing."""
+    info = (slope ** 2 / np.diagonal(cov, axis1=-2, axis2=-1)).reshape(-1, slope.shape[-1])
+    info = info.mean(axis=0)
+    if gain_free:
+        info[0] = 0.0
+    total = info.sum()
+    return {name: float(v / total) if total > 0 else 1 / info.size
+            for name, v in zip(CLEARANCE_INDICATORS, info)}
 
 
 def _cost(r: np.ndarray, inverses: tuple[np.ndarray, np.ndarray],
@@ -322,14 +352,10 @@ class Curve:
         cov = self.covariance()
         inverses, logdets = _inverses(cov)
         slope = np.gradient(self.fine_mean, self.fine_um, axis=0)
-        info = (slope ** 2 / np.diagonal(cov, axis1=1, axis2=2)).mean(axis=0)
-        if not self.gain_known:
-            info[0] = 0.0
         set_ = object.__setattr__
         set_(self, "_inv", inverses)
         set_(self, "_logdet", logdets)
-        set_(self, "weights", {name: float(v / info.sum()) if info.sum() > 0 else 1 / info.size
-                               for name, v in zip(CLEARANCE_INDICATORS, info)})
+        set_(self, "weights", _weights(slope, cov, not self.gain_known))
 
     @property
     def gain_known(self) -> bool:
@@ -422,6 +448,142 @@ class Curve:
                        float(data["gain_sigma"]))
 
 
+BASELINE_FORMAT = 1
+
+
+@functools.lru_cache(maxsize=64)
+def baseline_point_key(point: OperatingPoint) -> str:
+    """A key of what a baseline depends on besides itself: the operating point (its stated spall
+    width aside: the baseline finds its own) and the model code (:func:`source_hash`).
+    Remembered: a monitor asks for it every window, and hashing costs 0.1 ms."""
+    return _key({"point": asdict(replace(point, defect_width_mm=0.0))})
+
+
+WIDTH_SHRINK_MM = 0.1
+"""How far below a baseline's spall width a later window's may be estimated, mm: a spall does not
+shrink (the tolerance is the width grid's resolution twice)."""
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """A window of the rig at a known clearance (:meth:`Surface.baseline`), which later windows
+    are estimated relative to.
+
+    Attributes:
+        offset: the baseline's indicators minus the model's at its clearance and spall width
+            (:data:`CLEARANCE_INDICATORS`, ``log(rms)`` first): what the rig adds, the gain's
+            ``log`` included, carried to every clearance.
+        scatter: covariance of ``offset`` (the window scatter, and the clearance's uncertainty
+            along the curve's slope).
+        jac: the nuisance columns at the baseline (k, p): the rig's departure moves the
+            indicators by ``J(c) - jac`` more at clearance ``c`` than at the baseline, which a
+            window's covariance holds, each nuisance at its prior.
+        nuisances: their names (:attr:`Curve.nuisances`).
+        condition: the curves the baseline was fitted on.
+        clearance_um, clearance_sd_um: its clearance, um, and that value's standard deviation.
+        width_mm: its spall width, mm (NaN when healthy).
+        reduced_cost: how well the model explains it, gain-free (chi2 / (k - 1)).
+        point_key: :func:`baseline_point_key` of the operating point it was taken at (``""``:
+            not stated); a window at another point (the spall width aside), or judged by other
+            model code, is estimated without it.
+    """
+
+    offset: np.ndarray
+    scatter: np.ndarray
+    jac: np.ndarray
+    nuisances: tuple[str, ...]
+    condition: str
+    clearance_um: float
+    clearance_sd_um: float
+    width_mm: float
+    reduced_cost: float
+    point_key: str = ""
+
+    def applies_at(self, point: OperatingPoint) -> bool:
+        """Whether a window at ``point`` may be estimated relative to this baseline."""
+        return not self.point_key or self.point_key == baseline_point_key(point)
+
+    def to_json(self) -> str:
+        """The baseline as JSON (:meth:`from_json` reads it), e.g. to keep it across restarts."""
+        return json.dumps({"format": BASELINE_FORMAT, "offset": self.offset.tolist(),
+                           "scatter": self.scatter.tolist(), "jac": self.jac.tolist(),
+                           "nuisances": list(self.nuisances), "condition": self.condition,
+                           "clearance_um": self.clearance_um,
+                           "clearance_sd_um": self.clearance_sd_um,
+                           "width_mm": self.width_mm if math.isfinite(self.width_mm) else None,
+                           "reduced_cost": self.reduced_cost, "point_key": self.point_key})
+
+    def save(self, path: Path) -> None:
+        """Write :meth:`to_json` to ``path`` atomically: a reader never sees half a file."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+        tmp.write_text(self.to_json() + "\n")
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: Path) -> "Baseline":
+        """Read a baseline written by :meth:`save`.
+
+        Raises:
+            OSError: for a file that cannot be read; ValueError: for one that is no baseline
+                (naming the file).
+        """
+        try:
+            return cls.from_json(path.read_text())
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+
+    @classmethod
+    def from_json(cls, text: str) -> "Baseline":
+        """Read :meth:`to_json`'s text.
+
+        Raises:
+            ValueError: for anything else (one line).
+        """
+        try:
+            d = json.loads(text)
+            if d.get("format") != BASELINE_FORMAT:
+                raise ValueError(f"format {d.get('format')!r}, expected {BASELINE_FORMAT}")
+            k = len(CLEARANCE_INDICATORS)
+            offset, scatter = np.asarray(d["offset"], float), np.asarray(d["scatter"], float)
+            jac, nuisances = np.asarray(d["jac"], float), tuple(str(n) for n in d["nuisances"])
+            if offset.shape != (k,) or scatter.shape != (k, k) or \
+                    jac.shape != (k, len(nuisances)):
+                raise ValueError("offset, scatter or jac of the wrong shape")
+            width = math.nan if d["width_mm"] is None else float(d["width_mm"])
+            out = cls(offset, scatter, jac, nuisances, str(d["condition"]),
+                      float(d["clearance_um"]), float(d["clearance_sd_um"]), width,
+                      float(d["reduced_cost"]), str(d["point_key"]))
+        except (KeyError, TypeError, AttributeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"not a baseline ({type(exc).__name__}: {exc})") from None
+        if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(scatter))
+                and np.all(np.isfinite(jac))):
+            raise ValueError("not a baseline (non-finite values)")
+        return out
+
+    def describe(self) -> str:
+        """One line: clearance, condition, spall width, level ratio."""
+        sd = f" +/- {self.clearance_sd_um:.1f}" if self.clearance_sd_um else ""
+        width = f", spall {self.width_mm:.2f} mm" if math.isfinite(self.width_mm) else ""
+        return (f"{self.clearance_um:g}{sd} um, {self.condition}{width}, level x"
+                f"{self.level_ratio:.3g} of the model's")
+
+    @property
+    def level_ratio(self) -> float:
+        """The record's RMS over the model's at the baseline: the sensor gain, times what the
+        rig's other departures do to the level."""
+        return math.exp(float(self.offset[0]))
+
+    def columns(self, names: tuple[str, ...]) -> np.ndarray:
+        """:attr:`jac` in the order of ``names`` (a column the baseline lacks: zero)."""
+        index = {name: i for i, name in enumerate(self.nuisances)}
+        out = np.zeros((self.jac.shape[0], len(names)))
+        for j, name in enumerate(names):
+            if name in index:
+                out[:, j] = self.jac[:, index[name]]
+        return out
+
+
 class Surface:
     """Indicators over clearance x spall width: the :class:`Curve` of each calibrated width
     (ascending; one for a healthy bearing), linear in width between them on a
@@ -432,6 +594,8 @@ class Surface:
         fine_um: the clearance grid, um.
         weights: the indicators' weights of ``jac_from``.
         gain_known: whether the gain has a prior (:attr:`Curve.gain_known`).
+        condition: the curves' condition.
+        nuisances: the names of the nuisance columns (:attr:`Curve.nuisances`).
     """
 
     def __init__(self, widths_mm: Sequence[float], curves: Sequence[Curve],
@@ -458,17 +622,70 @@ class Surface:
         self.weights = jac_from.weights
         self.mean = between(mean)
         s = between(std)
-        cov = s[..., :, None] * between(corr) * s[..., None, :]
-        cov = cov + np.einsum("nkp,njp->nkj", jac_from.fine_jac, jac_from.fine_jac)[None]
-        cov[..., 0, 0] += jac_from.gain_sigma ** 2 if jac_from.gain_known else 0.0
+        self._scatter = s[..., :, None] * between(corr) * s[..., None, :]
+        self._jac = jac_from.fine_jac
         self.gain_known = jac_from.gain_known
+        self.condition = jac_from.condition
+        self.nuisances = jac_from.nuisances
+        cov = self._scatter + np.einsum("nkp,njp->nkj", self._jac, self._jac)[None]
+        cov[..., 0, 0] += jac_from.gain_sigma ** 2 if self.gain_known else 0.0
         self._inv, self._logdet = _inverses(cov)
+        self._given: tuple[Baseline, tuple, tuple, dict[str, float]] | None = None
 
-    def cost(self, features: Mapping[str, float], gain_free: bool = False
-             ) -> tuple[np.ndarray, np.ndarray]:
-        """chi2 and deviance (widths, clearances), as :meth:`Curve.cost`."""
+    def cost(self, features: Mapping[str, float], gain_free: bool = False,
+             baseline: Baseline | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """chi2 and deviance (widths, clearances), as :meth:`Curve.cost`. ``baseline``
+        (:meth:`baseline`): relative to it, ``log(rms)`` included: the mean moved by the
+        baseline's offset, the covariance the window's scatter plus the offset's plus the
+        nuisances' effect on the change from the baseline's clearance (``J(c) - J(c_b)``, at
+        their priors); widths more than :data:`WIDTH_SHRINK_MM` below the baseline's are out."""
         r = indicator_vector(features) - self.mean
-        return _cost(r, self._inv, self._logdet, gain_free)
+        if baseline is None:
+            return _cost(r, self._inv, self._logdet, gain_free)
+        _, inverses, logdets, _ = self._relative_to(baseline)
+        chi2, deviance = _cost(r - baseline.offset, inverses, logdets, gain_free)
+        if math.isfinite(baseline.width_mm):
+            out = (self.widths_mm < baseline.width_mm - WIDTH_SHRINK_MM - 1e-9)[:, None]
+            chi2, deviance = np.where(out, np.inf, chi2), np.where(out, np.inf, deviance)
+        return chi2, deviance
+
+    def _relative_to(self, baseline: Baseline) -> tuple[Baseline, tuple, tuple,
+                                                         dict[str, float]]:
+        """The inverses, log-determinants and weights of the covariance given ``baseline``
+        (the last baseline's are kept)."""
+        if self._given is None or self._given[0] is not baseline:
+            d = self._jac - baseline.columns(self.nuisances)[None]
+            cov = self._scatter + baseline.scatter + np.einsum("nkp,njp->nkj", d, d)[None]
+            slope = np.gradient(self.mean, self.fine_um, axis=1)
+            self._given = (baseline, *_inverses(cov), _weights(slope, cov, False))
+        return self._given
+
+    def weights_given(self, baseline: Baseline | None) -> dict[str, float]:
+        """:attr:`weights`, or the indicators' weights relative to ``baseline``."""
+        return self.weights if baseline is None else self._relative_to(baseline)[3]
+
+    def baseline(self, features: Mapping[str, float], clearance_um: float,
+                 clearance_sd_um: float = 0.0) -> Baseline:
+        """A baseline from a window of known clearance: its indicators ``features`` at
+        ``clearance_um`` (uncertain by ``clearance_sd_um``, e.g. the spread of an ISO class);
+        the spall width is the one whose curve explains it best (gain-free).
+
+        Raises:
+            ValueError: for a clearance outside the calibrated range.
+        """
+        c = self.fine_um
+        if not c[0] - 1e-9 <= clearance_um <= c[-1] + 1e-9:
+            raise ValueError(f"baseline clearance {clearance_um:g} um outside the calibrated "
+                             f"range {c[0]:g}-{c[-1]:g} um")
+        i = int(np.argmin(np.abs(c - clearance_um)))
+        chi2, deviance = self.cost(features, gain_free=True)
+        j = int(np.argmin(deviance[:, i]))
+        slope = np.gradient(self.mean[j], c, axis=0)[i]
+        scatter = self._scatter[j, i] + np.outer(slope, slope) * clearance_sd_um ** 2
+        return Baseline(indicator_vector(features) - self.mean[j, i], scatter, self._jac[i],
+                        self.nuisances, self.condition, float(clearance_um),
+                        float(clearance_sd_um), float(self.widths_mm[j]),
+                        float(chi2[j, i]) / (len(CLEARANCE_INDICATORS) - 1))
 
 
 def simulate_windows(point: OperatingPoint, condition: str, settings: CalibrationSettings,

@@ -26,6 +26,19 @@ only where it lies inside the gain-free interval (else the gain-free one is give
 :attr:`~bearing_ros.analysis.calibration.Curve.weights` (the report's ``weights``) gives each
 indicator's share of the Fisher information under the marginal variance.
 
+**A baseline** (:func:`fit_baseline`): a window of this rig at a known clearance (measured, or
+assumed from its ISO class with the class's spread) tells what the model does not: the offset of
+its indicators from the model's at that clearance and spall width, the gain's ``log`` in
+``log(rms)`` included. A later window of the same condition is inverted with that offset added
+to every clearance (the rig's departure taken as constant), ``log(rms)`` included, under the
+window's scatter plus the offset's plus what the nuisances may do to the *change* from the
+baseline's clearance (``J(c) - J(c_b)`` at their priors); its spall width may not be more than
+:data:`~bearing_ros.analysis.calibration.WIDTH_SHRINK_MM` below the baseline's (a spall does not
+shrink). The estimate is kept only where it lies inside the interval without the baseline, else
+none is given: where the rig departs from the model in ways a constant offset does not carry
+(several quantities off at once), the two disagree, and no answer is better than a tight wrong
+one. A window of another condition than the baseline's is estimated without it.
+
 **Fault.** The envelope lines decide the fault
 (:func:`~bearing_ros.analysis.diagnostics.decide_fault`). One physical effect needs the model: a
 healthy bearing with clearance vibrates at the ball-pass frequency (varying compliance), and in this
@@ -59,8 +72,8 @@ import numpy as np
 from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
 from . import diagnostics as dg
-from .calibration import (CLEARANCE_INDICATORS, Calibrator, Curve, OperatingPoint, Surface,
-                          record_indicators)
+from .calibration import (CLEARANCE_INDICATORS, Baseline, Calibrator, Curve,
+                          OperatingPoint, Surface, baseline_point_key, record_indicators)
 
 FIT_LIMIT = 4.0
 """Largest reduced cost (chi2_min / k under the marginal covariance, nuisances included) at which
@@ -85,6 +98,10 @@ NOMINAL_CLASS = "CN"
 """The ISO class a new bearing is assumed to have."""
 
 HEALTH_LEVELS: tuple[str, ...] = ("OK", "WARN", "ERROR")
+
+CONDITION_OF_FAULT = {"none": "normal", "outer": "outer", "inner": "inner"}
+"""The fault calls the model has curves for, and those curves' condition (a clearance is
+estimated, and a baseline may be taken, only for these)."""
 
 REPORT_FIELDS: tuple[str, ...] = ("fault", "fault_confidence", "clearance_um", "clearance_um_low",
                                   "clearance_um_high", "iso_class", "health", "features",
@@ -123,11 +140,19 @@ PROFILE_DELTA = 3.84
 
 
 def estimate_clearance(features: Mapping[str, float], curve: Curve | Surface,
-                       gain_free: bool = False) -> ClearanceEstimate:
+                       gain_free: bool = False, baseline: Baseline | None = None
+                       ) -> ClearanceEstimate:
     """Invert one window's indicators on a curve or a surface (clearance x spall width; see the
     module docstring); ``gain_free``: without ``log(rms)``, so that no gain error changes the
-    result."""
-    chi2, deviance = (np.atleast_2d(a) for a in curve.cost(features, gain_free))
+    result; ``baseline``: relative to it (:func:`fit_baseline`; surfaces only)."""
+    if baseline is None:
+        cost, weights = curve.cost(features, gain_free), curve.weights
+    elif isinstance(curve, Surface):
+        cost = curve.cost(features, gain_free, baseline)
+        weights = curve.weights_given(baseline)
+    else:
+        raise TypeError("a baseline needs a Surface")
+    chi2, deviance = (np.atleast_2d(a) for a in cost)
     j, i = np.unravel_index(int(np.argmin(deviance)), deviance.shape)
     k = len(CLEARANCE_INDICATORS) - gain_free
     best = float(chi2[j, i])
@@ -137,16 +162,28 @@ def estimate_clearance(features: Mapping[str, float], curve: Curve | Surface,
     cs, ws = np.flatnonzero(inside.any(axis=0)), np.flatnonzero(inside.any(axis=1))
     return ClearanceEstimate(float(c[i]), float(c[cs[0]]), float(c[cs[-1]]), best / k,
                              i in (0, c.size - 1), float(w[j]), float(w[ws[0]]),
-                             float(w[ws[-1]]), dict(curve.weights))
+                             float(w[ws[-1]]), dict(weights))
 
 
 # --- the report -----------------------------------------------------------------------------------
 
-def iso_class(clearance_um: float, bearing: Bearing) -> str:
-    """The ISO 5753-1 class(es) of a clearance, joined by ``/`` where classes overlap."""
+def iso_class(clearance_um: float, bearing: Bearing, low_um: float | None = None,
+              high_um: float | None = None) -> str:
+    """The ISO 5753-1 class(es) of a clearance, joined by ``/`` where classes overlap; given its
+    interval ``[low_um, high_um]``, every class the interval reaches, as ``A/B`` for two and
+    ``A to B`` for more (``below C2 to beyond C5``: the interval says nothing of the class)."""
     if not math.isfinite(clearance_um):
         return "unknown"
-    return "/".join(clearance_classes(clearance_um, bearing.bore))
+    if low_um is None or high_um is None or not (math.isfinite(low_um)
+                                                  and math.isfinite(high_um)):
+        return "/".join(clearance_classes(clearance_um, bearing.bore))
+    table = clearance_table(bearing.bore)
+    order = ["below C2", *table, "beyond C5"]
+    reached = set(clearance_classes(low_um, bearing.bore)) \
+        | set(clearance_classes(high_um, bearing.bore)) \
+        | {c for c, (lo, hi) in table.items() if lo <= high_um and hi >= low_um}
+    names = [c for c in order if c in reached]
+    return "/".join(names) if len(names) <= 2 else f"{names[0]} to {names[-1]}"
 
 
 def health_level(fault: str, confidence: float, clearance_um: float,
@@ -183,7 +220,8 @@ class HealthReport:
         fault_confidence: 0-1.
         clearance_um, clearance_um_low, clearance_um_high: estimate and interval, um (NaN when no
             model covers the fault: ball, unknown).
-        iso_class: e.g. ``CN/C3``, ``beyond C5``, ``unknown``.
+        iso_class: the classes the clearance interval reaches (:func:`iso_class`), e.g.
+            ``CN/C3``, ``C3 to C5``, ``beyond C5``, ``unknown``.
         health: OK / WARN / ERROR.
         features: indicators and lines (:func:`~bearing_ros.analysis.diagnostics.feature_names`).
         envelope_freqs_hz, envelope_amplitude: squared envelope spectrum (signal units squared).
@@ -195,6 +233,7 @@ class HealthReport:
             the clearance and its interval, mm (NaN without a clearance or a spall).
         weights: each inverted indicator's weight in the clearance estimate (share of the Fisher
             information, nuisances included; empty without a fit).
+        baseline: this window taken as a baseline (:func:`fit_baseline`; None otherwise).
     """
 
     fault: str
@@ -215,6 +254,7 @@ class HealthReport:
     spall_width_mm_low: float = math.nan
     spall_width_mm_high: float = math.nan
     weights: dict[str, float] = field(default_factory=dict)
+    baseline: Baseline | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The :data:`REPORT_FIELDS` as plain JSON values (NaN becomes ``None``)."""
@@ -231,7 +271,8 @@ class HealthReport:
 
 def assess(analysis: dg.Analysis, point: OperatingPoint, calibrator: Calibrator,
            clearance_features: Mapping[str, float] | None = None,
-           end_sample: int = 0, use_model: bool = True) -> HealthReport:
+           end_sample: int = 0, use_model: bool = True,
+           baseline: Baseline | None = None) -> HealthReport:
     """Fault, clearance, ISO class and health of an analysed window.
 
     Args:
@@ -244,6 +285,9 @@ def assess(analysis: dg.Analysis, point: OperatingPoint, calibrator: Calibrator,
         use_model: False for the lines alone: no calibration, no varying-compliance check, no
             clearance (for a machine the model does not describe). An order-tracked window
             (:attr:`~bearing_ros.analysis.diagnostics.Analysis.order_tracked`) is judged so too.
+        baseline: a window of this rig at a known clearance (:func:`fit_baseline`): the
+            clearance relative to it (see the module docstring); the fault call is made without
+            it, as always.
     """
     decision = analysis.decision
     features = clearance_features or analysis.features
@@ -258,27 +302,49 @@ def assess(analysis: dg.Analysis, point: OperatingPoint, calibrator: Calibrator,
         return _report(analysis, fault, confidence, unknown, level, reasons + [why], point,
                        end_sample)
 
-    def fit(condition: str, gain_free: bool = False) -> ClearanceEstimate:
+    def fit(condition: str, gain_free: bool = False,
+            given: Baseline | None = None) -> ClearanceEstimate:
         try:
-            return estimate_clearance(features, calibrator.surface(point, condition), gain_free)
+            return estimate_clearance(features, calibrator.surface(point, condition), gain_free,
+                                      given)
         except (RuntimeError, ValueError) as exc:  # e.g. no static equilibrium at this point
             if not gain_free:
                 notes.append(f"no {condition} calibration: {exc}")
             return unknown
 
+    def agrees(est: ClearanceEstimate, free: ClearanceEstimate) -> bool:
+        """``est`` lies inside the gain-free interval ``free`` (or there is none)."""
+        return free.low_um <= est.clearance_um <= free.high_um or not math.isfinite(free.low_um)
+
     def gain_checked(condition: str, free: ClearanceEstimate) -> ClearanceEstimate:
         """The estimate with ``log(rms)`` (the gain within its prior) where it agrees with the
-        gain-free one, else (and when the gain is unknown) the gain-free one."""
+        gain-free one, else (and when the gain is unknown) the gain-free one; given a baseline,
+        the estimate relative to it, kept only inside the interval without it."""
+        if baseline is not None and not baseline.applies_at(point):
+            notes.append("the baseline was taken at another operating point (or with other "
+                         "model code): clearance without it")
+        elif baseline is not None and baseline.condition != condition:
+            notes.append(f"the baseline is {baseline.condition}, this window {condition}: "
+                         "clearance without it")
+        elif baseline is not None:
+            est = fit(condition, given=baseline)
+            if agrees(est, free):
+                return est
+            notes.append(f"relative to the baseline {est.clearance_um:g} um, outside the "
+                         f"interval without it [{free.low_um:g}, {free.high_um:g}] um (the rig "
+                         "changed, or departs from the model more than the baseline shows): no "
+                         "clearance given")
+            return replace(unknown, reduced_cost=est.reduced_cost)
         if calibrator.settings.gain_prior is None:
             return free
         est = fit(condition)
-        if free.low_um <= est.clearance_um <= free.high_um or not math.isfinite(free.low_um):
+        if agrees(est, free):
             return est
         notes.append("the signal level disagrees with the other indicators (a sensor gain "
                      "outside its prior?): clearance from the gain-free indicators")
         return free
 
-    condition = {"none": "normal", "inner": "inner", "outer": "outer"}.get(fault)
+    condition = CONDITION_OF_FAULT.get(fault)
     if decision.family == "outer":  # an outer call, or unknown leaning to outer
         # judged without log(rms): no gain error can change the fault call
         healthy, faulty = fit("normal", True), fit("outer", True)
@@ -313,12 +379,89 @@ def _report(analysis: dg.Analysis, fault: str, confidence: float, est: Clearance
     return HealthReport(
         fault=fault, fault_confidence=float(confidence), clearance_um=est.clearance_um,
         clearance_um_low=est.low_um, clearance_um_high=est.high_um,
-        iso_class=iso_class(est.clearance_um, point.bearing), health=level,
+        iso_class=iso_class(est.clearance_um, point.bearing, est.low_um, est.high_um),
+        health=level,
         features=dict(analysis.features), envelope_freqs_hz=analysis.envelope.freqs_hz,
         envelope_amplitude=analysis.envelope.amplitude, line_fault=analysis.decision.fault,
         reasons=tuple(reasons), model_fit=est.reduced_cost, end_sample=end_sample,
         spall_width_mm=est.width_mm, spall_width_mm_low=est.width_low_mm,
         spall_width_mm_high=est.width_high_mm, weights=est.weights)
+
+
+def fit_baseline(report: HealthReport, features: Mapping[str, float], point: OperatingPoint,
+                 calibrator: Calibrator, clearance_um: float,
+                 clearance_sd_um: float = 0.0) -> Baseline:
+    """A baseline from a window of known clearance (see
+    :meth:`~bearing_ros.analysis.calibration.Surface.baseline`): ``report`` is the window's own
+    assessment (its fault call picks the curves), ``features`` its clearance indicators.
+
+    Raises:
+        ValueError: a baseline whose fault the model does not describe (ball, unknown, no
+            model), a clearance outside the calibrated range, or a baseline the model cannot
+            explain at its clearance (reduced cost beyond :data:`FIT_LIMIT`), in one line.
+    """
+    condition = CONDITION_OF_FAULT.get(report.fault)
+    if condition is None or not report.weights:
+        raise ValueError(f"a baseline must be healthy or have a race fault the model describes; "
+                         f"this one was judged {report.fault} "
+                         f"({'; '.join(report.reasons) or 'no model fit'})")
+    check_baseline_clearance(clearance_um, clearance_sd_um)
+    base = replace(calibrator.surface(point, condition).baseline(features, clearance_um,
+                                                                 clearance_sd_um),
+                   point_key=baseline_point_key(point))
+    if base.reduced_cost > FIT_LIMIT:
+        raise ValueError(f"the model does not explain the baseline at {clearance_um:g} um "
+                         f"({condition}; reduced cost {base.reduced_cost:.3g} > {FIT_LIMIT:g}): "
+                         "is its clearance right?")
+    return base
+
+
+def check_baseline_clearance(clearance_um: float, clearance_sd_um: float) -> None:
+    """Raise ValueError (one line) unless both are finite and non-negative."""
+    if not (math.isfinite(clearance_um) and clearance_um >= 0
+            and math.isfinite(clearance_sd_um) and clearance_sd_um >= 0):
+        raise ValueError(f"baseline clearance {clearance_um:g} +/- {clearance_sd_um:g} um: "
+                         "finite non-negative values needed")
+
+
+def class_clearance(iso_class: str, bearing: Bearing) -> tuple[float, float]:
+    """Clearance and its standard deviation, um, assumed from an ISO 5753-1 class: the middle of
+    the class's range and the spread of a uniform distribution over it.
+
+    Raises:
+        ValueError: for a class the bearing's bore row does not hold.
+    """
+    table = clearance_table(bearing.bore)
+    if iso_class not in table:
+        raise ValueError(f"no ISO class {iso_class!r} for the {bearing.name}; classes: "
+                         + ", ".join(table))
+    low, high = table[iso_class]
+    return (low + high) / 2, (high - low) / math.sqrt(12.0)
+
+
+def baseline_clearance(text: str, bearing: Bearing | None
+                       ) -> tuple[float, float, str] | None:
+    """A baseline's clearance as a person gives it: a number (um, measured: sd 0) or an ISO
+    class of ``bearing`` (:func:`class_clearance`); returns (clearance, sd, source), or None for
+    ``""``.
+
+    Raises:
+        ValueError: for anything else, a negative or non-finite number, or a class without a
+            bearing (one line).
+    """
+    text = text.strip()
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        if bearing is None:
+            raise ValueError(f"baseline {text!r}: an ISO class needs the bearing, not known "
+                             "yet (no stream metadata)") from None
+        clearance, sd = class_clearance(text, bearing)
+        return clearance, sd, f"ISO class {text} assumed"
+    check_baseline_clearance(value, 0.0)
+    return value, 0.0, "measured"
 
 
 def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: float,
@@ -330,7 +473,11 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
                   calibrator: Calibrator | None = None,
                   use_model: bool = True,
                   shaft_hz: np.ndarray | None = None,
-                  structure: Structure = Structure()) -> tuple[dg.Analysis, HealthReport]:
+                  structure: Structure = Structure(),
+                  baseline: Baseline | None = None,
+                  baseline_clearance_um: float | None = None,
+                  baseline_clearance_sd_um: float = 0.0
+                  ) -> tuple[dg.Analysis, HealthReport]:
     """Fault and clearance of a whole record of one channel, m/s^2.
 
     The fault lines come from the whole record (finest resolution); the clearance from the
@@ -339,17 +486,27 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
     ``calibrator`` defaults to a memory-only one made for this call; ``structure`` is the rig
     the curves assume. ``shaft_hz``: the record's speed channel, rev/s per sample
     (:func:`~bearing_ros.analysis.diagnostics.analyze`: the order domain when it varies).
+    ``baseline``: estimate relative to it (:func:`fit_baseline`). ``baseline_clearance_um``:
+    this record is the baseline: the report is its own (no baseline), and
+    :func:`fit_baseline` at that clearance (+/- ``baseline_clearance_sd_um``) is attached as
+    :attr:`HealthReport.baseline`.
 
     Raises:
-        ValueError: for a bad signal or bad operating values (one line).
+        ValueError: for a bad signal or bad operating values, or a baseline that cannot be one
+            (one line).
     """
     if isinstance(bearing, str):
         bearing = get_bearing(bearing)
+    calibrator = Calibrator() if calibrator is None else calibrator
     analysis = dg.analyze(x, fs_hz, bearing, rpm, config, shaft_hz=shaft_hz)
-    window_s = min(window_s, x.size / fs_hz)
     point = OperatingPoint(bearing, rpm, load_n, fs_hz, defect_width_mm, defect_depth_mm,
-                           noise_rms, channel, window_s, structure, config=config)
-    report = assess(analysis, point, Calibrator() if calibrator is None else calibrator,
-                    record_indicators(x, fs_hz, window_s, config), end_sample=x.size,
-                    use_model=use_model)
+                           noise_rms, channel, min(window_s, x.size / fs_hz), structure,
+                           config=config)
+    features = record_indicators(x, fs_hz, point.window_s, config)
+    report = assess(analysis, point, calibrator, features, end_sample=x.size,
+                    use_model=use_model, baseline=baseline)
+    if baseline_clearance_um is not None:
+        report = replace(report, baseline=fit_baseline(report, features, point, calibrator,
+                                                  baseline_clearance_um,
+                                                  baseline_clearance_sd_um))
     return analysis, report

@@ -15,8 +15,8 @@ import numpy as np
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Operating, Structure
 from . import diagnostics as dg
-from .calibration import Calibrator, OperatingPoint
-from .estimator import HealthReport, assess
+from .calibration import Baseline, Calibrator, OperatingPoint
+from .estimator import HealthReport, assess, check_baseline_clearance, fit_baseline
 
 
 class RollingMonitor:
@@ -39,6 +39,12 @@ class RollingMonitor:
     :meth:`push` never raises for a valid chunk: a window whose assessment fails (no
     calibration possible at this operating point) still gets a report with the fault call, a
     NaN clearance and the reason.
+
+    Attributes:
+        baseline: the window later ones are estimated relative to
+            (:func:`~bearing_ros.analysis.estimator.fit_baseline`; None: none), set by
+            :meth:`mark_baseline` or directly.
+        news: one line per baseline set or refused, for the caller to log and clear.
     """
 
     def __init__(self, fs_hz: float, bearing: Bearing | str, rpm: float,
@@ -57,6 +63,31 @@ class RollingMonitor:
         self._point = OperatingPoint(self.bearing, rpm, load_n, fs_hz, defect_width_mm,
                                      defect_depth_mm, noise_rms, channel, window_s,
                                      structure, config=self.analyzer.config)
+        self.baseline: Baseline | None = None
+        self.news: list[str] = []
+        self._mark: tuple[float, float, str] | None = None
+
+    def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
+                      source: str = "") -> None:
+        """Take the next complete window as the baseline, at ``clearance_um`` +/-
+        ``clearance_sd_um`` (``source``: where that value comes from, for the report). If the
+        model refuses that window, the baseline in force stays (and :attr:`news` says why).
+
+        Raises:
+            ValueError: for a clearance that is not a finite non-negative number.
+        """
+        check_baseline_clearance(clearance_um, clearance_sd_um)
+        self._mark = (float(clearance_um), float(clearance_sd_um), source)
+
+    @property
+    def marked(self) -> tuple[float, float, str] | None:
+        """The pending mark (clearance, its sd, source), if the next window is to be the
+        baseline."""
+        return self._mark
+
+    def drop_baseline(self) -> None:
+        """No baseline from now on (and none pending)."""
+        self.baseline, self._mark = None, None
 
     @property
     def point(self) -> OperatingPoint:
@@ -93,5 +124,23 @@ class RollingMonitor:
                                       shaft_hz=shaft_hz)
         if fs_hz is not None and fs_hz != self._point.fs_hz:
             self._point = replace(self._point, fs_hz=float(fs_hz), config=self.analyzer.config)
-        return [assess(a, self._point, self.calibrator, end_sample=a.end_sample,
-                       use_model=self.use_model) for a in analyses]
+        reports = []
+        for a in analyses:
+            mark, self._mark = self._mark, None
+            report = assess(a, self._point, self.calibrator, end_sample=a.end_sample,
+                            use_model=self.use_model, baseline=None if mark else self.baseline)
+            reports.append(report if mark is None else self._take_baseline(a, report, *mark))
+        return reports
+
+    def _take_baseline(self, analysis: dg.Analysis, report: HealthReport, clearance_um: float,
+                       clearance_sd_um: float, source: str) -> HealthReport:
+        try:
+            self.baseline = fit_baseline(report, analysis.features, self._point,
+                                         self.calibrator, clearance_um, clearance_sd_um)
+        except ValueError as exc:
+            line = f"baseline refused, the one in force kept: {exc}"
+        else:
+            line = f"baseline set ({source or 'stated'}): {self.baseline.describe()}"
+            report = replace(report, baseline=self.baseline)
+        self.news.append(line)
+        return replace(report, reasons=(*report.reasons, line))

@@ -32,8 +32,9 @@ from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.bearing import Bearing, bearing_from_mapping, catalogue, get_bearing
 from ..physics.model import Operating
 from ..physics.rig import Rig
-from .calibration import Calibrator
+from .calibration import Baseline, Calibrator
 from .diagnostics import Analysis, DiagnosticsConfig, check_signal
+from . import estimator
 from .estimator import HealthReport, assess_record
 from .stream_monitor import MonitorSettings, StreamFacts, StreamMonitor, Update
 
@@ -213,7 +214,8 @@ def stated_by_record(meta: dict[str, Any], fs_hz: float | None, units: str | Non
                   float_or_none(operating.get("defect_depth_mm")))
 
 
-def analyze_file(path: Path, options: Options, calibrator: Calibrator
+def analyze_file(path: Path, options: Options, calibrator: Calibrator, *,
+                 baseline: Baseline | None = None, baseline_clearance: str | None = None
                  ) -> tuple[np.ndarray, Settings, Analysis, HealthReport]:
     """Fault, clearance and health of a signal file (``.npy``, ``.npz``, ``.csv``, ``.wav``).
 
@@ -224,6 +226,11 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator
 
     A record with a speed channel (``speed_rpm``) is analysed with it: over shaft angle when it
     varies by more than the line search's tolerance (then without a clearance).
+
+    ``baseline``: estimate the clearance relative to it; ``baseline_clearance`` (a clearance in
+    um or an ISO class of the file's bearing, :func:`~bearing_ros.analysis.estimator.
+    baseline_clearance`): this file is the baseline (the report's ``baseline``; see
+    :func:`~bearing_ros.analysis.estimator.assess_record`).
 
     Returns the analysed samples (m/s^2, or raw), the settings used, the analysis and the report.
     """
@@ -245,6 +252,8 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator
     if peak > MAX_ABS_M_S2 and not unscaled:
         raise ValueError(f"{path}: holds a sample of {peak:.3g} m/s^2, beyond the "
                          f"{MAX_ABS_M_S2:g} m/s^2 any sensor gives (wrong --units or --scale?)")
+    given = None if baseline_clearance is None else \
+        estimator.baseline_clearance(baseline_clearance, s.bearing)
     analysis, report = assess_record(x, s.fs_hz, s.bearing, s.rpm, s.load_n, channel=s.channel,
                                      noise_rms=s.noise_rms, defect_width_mm=s.defect_width_mm,
                                      defect_depth_mm=s.defect_depth_mm, config=s.config,
@@ -252,7 +261,9 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator
                                      use_model=options.use_model and not unscaled,
                                      structure=options.rig.structure,
                                      shaft_hz=None if record.speed_rpm is None
-                                     else record.speed_rpm / 60.0)
+                                     else record.speed_rpm / 60.0, baseline=baseline,
+                                     baseline_clearance_um=None if given is None else given[0],
+                                     baseline_clearance_sd_um=0.0 if given is None else given[1])
     if unscaled:
         s = replace(s, unit=record.raw)
         report = replace(report, reasons=(
@@ -311,9 +322,11 @@ class LogAnalysis:
 
 
 def analyze_log(path: Path, options: Options, calibrator: Calibrator,
-                settings: MonitorSettings | None = None) -> LogAnalysis:
+                settings: MonitorSettings | None = None,
+                baseline: Baseline | None = None) -> LogAnalysis:
     """The monitor's core over a recorded stream (see the module docstring); ``settings``
-    default to the monitor node's, with ``options``' channel, band and model choice.
+    default to the monitor node's, with ``options``' channel, band and model choice;
+    ``baseline``: every window estimated relative to it.
 
     Raises:
         ValueError: naming the file for a bad log, a contradicting option, or too little data.
@@ -330,6 +343,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
     gain = (1.0 if options.scale is None else options.scale) \
         * UNITS[resolve(options, no_meta, path).units]
     core = StreamMonitor(settings, calibrator, fallback=fallback)
+    core.baseline = baseline
     updates: list[Update] = []
     metas: list[tuple[int, StreamMeta]] = []
     first_stamp_ns: int | None = None

@@ -69,9 +69,10 @@ from ..limits import LIMITS
 from ..physics.bearing import Bearing
 from ..physics.model import Operating
 from ..physics.rig import Rig
-from .calibration import Calibrator
+from .calibration import Baseline, Calibrator
 from .diagnostics import DiagnosticsConfig
-from .estimator import HEALTH_LEVELS, HealthReport, health_level
+from .estimator import (HEALTH_LEVELS, HealthReport, baseline_clearance, check_baseline_clearance,
+                        health_level)
 from .monitor import RollingMonitor
 
 _ROLLING = inspect.signature(RollingMonitor).parameters
@@ -273,6 +274,7 @@ class Update:
         stamp_ns: the stamp that chunk was handed in with (e.g. its publication time).
         facts: the operating facts the window was judged with.
         counters: the counters when the window was judged.
+        baseline: the baseline the window was judged against, one line (``""``: none).
     """
 
     report: HealthReport
@@ -285,12 +287,13 @@ class Update:
     stamp_ns: int
     facts: StreamFacts
     counters: dict[str, int]
+    baseline: str = ""
 
     def text_values(self) -> dict[str, str]:
         return {"fault": self.report.fault, "iso_class": self.report.iso_class,
                 "health": self.level,
                 "health_window": self.report.health, "line_fault": self.report.line_fault,
-                "bearing": self.facts.bearing.name}
+                "bearing": self.facts.bearing.name, "baseline": self.baseline}
 
     def numeric_values(self) -> dict[str, float]:
         r, f = self.report, self.facts
@@ -392,11 +395,62 @@ class StreamMonitor:
         self._speeds: dict[int, np.ndarray] = {}  # first sample -> shaft speed, rev/min
         self._waiting: tuple[Chunk, int] | None = None  # a chunk whose speed has not come yet
         self._speeds_sent = False  # the source sends a speed channel
+        self._baseline: Baseline | None = None  # carried to the next RollingMonitor
+        self._mark: tuple[float, float, str] | None = None  # a mark made before one existed
 
     @property
     def facts(self) -> StreamFacts | None:
         """The facts in force (the fallback until metadata arrives)."""
         return self._facts or self._fallback
+
+    # --- the baseline ----------------------------------------------------------------------------
+
+    def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
+                      source: str = "") -> None:
+        """Take the next judged window as the baseline
+        (:meth:`~bearing_ros.analysis.monitor.RollingMonitor.mark_baseline`); what came of it
+        is a notice and a reason of that window's report.
+
+        Raises:
+            ValueError: for a clearance that is not a finite non-negative number.
+        """
+        check_baseline_clearance(clearance_um, clearance_sd_um)
+        self._mark = (float(clearance_um), float(clearance_sd_um), source)
+        if self._monitor is not None:
+            self._monitor.mark_baseline(*self._mark)
+            self._mark = None
+
+    def set_baseline(self, text: str) -> None:
+        """The baseline as a person gives it (:func:`~bearing_ros.analysis.estimator.
+        baseline_clearance`: a clearance in um or an ISO class of the stream's bearing, the
+        next window marked; ``""``: none from now on).
+
+        Raises:
+            ValueError: for a value that is neither, or without a bearing yet for a class.
+        """
+        facts = self.facts
+        given = baseline_clearance(text, facts.bearing if facts else None)
+        if given is None:
+            self.drop_baseline()
+        else:
+            self.mark_baseline(*given)
+
+    def drop_baseline(self) -> None:
+        """Estimate without a baseline from now on (and drop a pending mark)."""
+        self.baseline = self._mark = None
+        if self._monitor is not None:
+            self._monitor.drop_baseline()
+
+    @property
+    def baseline(self) -> Baseline | None:
+        """The baseline in force (settable, e.g. to one fitted on a record)."""
+        return self._monitor.baseline if self._monitor is not None else self._baseline
+
+    @baseline.setter
+    def baseline(self, value: Baseline | None) -> None:
+        self._baseline = value
+        if self._monitor is not None:
+            self._monitor.baseline = value
 
     # --- input -----------------------------------------------------------------------------------
 
@@ -643,6 +697,8 @@ class StreamMonitor:
         speed = self._speed_of(c)
         reports = self._monitor.push(x[skip:], first_sample=c.first_sample + skip,
                                      shaft_hz=None if speed is None else speed[skip:])
+        self.notices += self._monitor.news
+        self._monitor.news.clear()
         out = []
         for report in reports:
             self._problem = None
@@ -653,6 +709,9 @@ class StreamMonitor:
         if self._facts is None or facts.bearing != self._facts.bearing:
             self._filter.reset()  # another machine: its history does not carry over
         self._facts = facts
+        if self._monitor is not None:  # the same rig: its baseline (and a mark) carry over
+            self._baseline = self._monitor.baseline
+            self._mark = self._monitor.marked or self._mark
         self._monitor = None
         self._problem = None
         s = self.settings
@@ -668,6 +727,11 @@ class StreamMonitor:
                 structure=s.rig.structure)
         except ValueError as exc:
             self._problem = ("cannot", f"cannot analyse {facts.describe()}: {exc}")
+            return
+        self._monitor.baseline = self._baseline
+        if self._mark is not None:
+            self._monitor.mark_baseline(*self._mark)
+            self._mark = None
 
     def _restart_window(self, reason: str, start: int) -> None:
         """The next window starts at the first hop boundary (counted from sample 0) at or after
@@ -684,9 +748,10 @@ class StreamMonitor:
         self.counters["updates"] += 1
         level, note = self._filter(report, facts.bearing)
         window = self._monitor.analyzer.window_samples
+        baseline = self._monitor.baseline
         update = Update(report, level, note, _summary(level, report, note),
                         report.end_sample - window, report.end_sample, c.sequence, stamp_ns,
-                        facts, dict(self.counters))
+                        facts, dict(self.counters), baseline.describe() if baseline else "")
         self._last, self._last_s = update, self._clock()
         return update
 

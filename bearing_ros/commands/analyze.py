@@ -22,6 +22,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
+from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.diagnostics import FAULT_FAMILY, Analysis
 from ..analysis.estimator import HealthReport
 from ..analysis.offline import Options, Settings, analyze_file, analyze_log
@@ -77,6 +78,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "model_fit; for a log also every update, the counters and notices)")
     p.add_argument("--plot", type=Path, metavar="PNG",
                    help="draw waveform, spectrum and envelope spectrum to this file")
+    p.add_argument("--baseline", type=Path, metavar="BASE",
+                   help="a record of the same rig at a known clearance (--baseline-clearance-um "
+                        "or --baseline-iso-class), or a baseline .json the monitor kept "
+                        "(baseline_file): the clearance of FILE is estimated relative to it "
+                        "(the rig's gain and transfer taken from it)")
+    add_limited_argument(p, "clearance_um", option="--baseline-clearance-um",
+                         help_text="the baseline's clearance, measured")
+    p.add_argument("--baseline-iso-class", metavar="CLASS",
+                   help="the baseline's ISO 5753-1 class (C2, CN, C3, C4, C5): its range assumed")
     add_calibration_arguments(p)
     p.set_defaults(func=run)
 
@@ -135,19 +145,68 @@ def update_dict(update: Update) -> dict:
             **{k: _json_number(v) for k, v in update.numeric_values().items()}}
 
 
+def is_log(path: Path) -> bool:
+    """A log of the stream (an ``.mcap`` file or a bag folder), not a record."""
+    return path.suffix.lower() == ".mcap" or path.is_dir()
+
+
+def baseline_from(args: argparse.Namespace, options: Options,
+                  calibrator: Calibrator) -> Baseline | None:
+    """The baseline of ``--baseline`` (a record and its clearance, or a saved ``.json``; None
+    without ``--baseline``).
+
+    Raises:
+        ValueError: for a clearance without a baseline or the other way round, both clearance
+            options, a clearance with a saved baseline, a log as the baseline, an unreadable or
+            broken file, or a baseline the model refuses (one line).
+    """
+    given = [o for o, v in (("--baseline-clearance-um", args.baseline_clearance_um),
+                            ("--baseline-iso-class", args.baseline_iso_class)) if v is not None]
+    if args.baseline is None:
+        if given:
+            raise ValueError(f"{given[0]} needs --baseline")
+        return None
+    if args.baseline.suffix.lower() == ".json":  # kept by the monitor (its baseline_file)
+        if given:
+            raise ValueError(f"{given[0]}: a saved baseline ({args.baseline}) holds its "
+                             "clearance")
+        try:
+            return Baseline.load(args.baseline)
+        except OSError as exc:
+            raise ValueError(f"{args.baseline}: {exc.strerror or exc}") from None
+    if len(given) != 1:
+        raise ValueError("--baseline needs its clearance: --baseline-clearance-um or "
+                         "--baseline-iso-class (one of them)")
+    if is_log(args.baseline):
+        raise ValueError(f"{args.baseline}: a baseline is a record file ("
+                         + ", ".join(SUFFIXES) + "), not a log")
+    clearance = args.baseline_iso_class if args.baseline_clearance_um is None \
+        else repr(args.baseline_clearance_um)  # an ISO class of the baseline file's bearing
+    try:
+        report = analyze_file(args.baseline, options, calibrator,
+                              baseline_clearance=clearance)[3]
+    except ValueError as exc:  # named by its path, once
+        text = str(exc)
+        raise ValueError(text if text.startswith(str(args.baseline))
+                         else f"{args.baseline}: {text}") from None
+    return report.baseline
+
+
 def run(args: argparse.Namespace) -> int:
     options, calibrator = options_from(args), calibrator_from_args(args)
+    baseline = baseline_from(args, options, calibrator)
     log = None
-    if args.file.suffix.lower() == ".mcap" or args.file.is_dir():
+    if is_log(args.file):
         if not args.file.exists():
             raise ValueError(f"{args.file}: no such file")
-        log = analyze_log(args.file, options, calibrator)
+        log = analyze_log(args.file, options, calibrator, baseline=baseline)
         x, settings, report, analysis = log.samples, log.settings, log.updates[-1].report, None
         last = log.updates[-1]  # as the monitor published it: the level after hysteresis
         report = replace(report, health=last.level,
                          reasons=((last.note,) if last.note else ()) + report.reasons)
     else:
-        x, settings, analysis, report = analyze_file(args.file, options, calibrator)
+        x, settings, analysis, report = analyze_file(args.file, options, calibrator,
+                                                     baseline=baseline)
     if args.plot:
         from ..study.plots import report_figure  # matplotlib only when drawing
 
@@ -155,7 +214,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         out = report.to_dict()
         out.update(line_fault=report.line_fault, reasons=list(report.reasons),
-                   model_fit=_json_number(report.model_fit), units=settings.unit)
+                   model_fit=_json_number(report.model_fit), units=settings.unit,
+                   baseline=baseline.describe() if baseline else None)
         if log is not None:
             out.update(updates=[update_dict(u) for u in log.updates], counters=log.counters,
                        notices=log.notices)
@@ -171,5 +231,7 @@ def run(args: argparse.Namespace) -> int:
         print("stream     " + ", ".join(f"{k} {v}" for k, v in counted.items()))
         for line in log.notices:
             print(f"note       {line}")
+    if baseline is not None:
+        print(f"baseline   {args.baseline}: {baseline.describe()}")
     print(text_report(report, settings, analysis))
     return 0

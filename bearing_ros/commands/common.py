@@ -6,7 +6,7 @@ import argparse
 from dataclasses import fields
 from typing import Any, Callable
 
-from ..analysis.calibration import Calibrator
+from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
 from ..analysis.store import MEMORY_ONLY, default_cache_dir, open_store
 from ..limits import LIMITS, Limit
 from ..physics.bearing import Bearing, get_bearing, load_bearing_file
@@ -104,7 +104,7 @@ def add_structure_argument(parser: argparse.ArgumentParser, role: str) -> None:
 
 def rig_from_args(args: argparse.Namespace) -> Rig:
     """The rig of ``--structure-file`` (the default rig without it)."""
-    return load_rig_file(args.structure_file) if args.structure_file else Rig()
+    return load_rig_file(args.structure_file)
 
 
 def add_calibration_arguments(parser: argparse.ArgumentParser) -> None:
@@ -114,8 +114,15 @@ def add_calibration_arguments(parser: argparse.ArgumentParser) -> None:
         help="directory of the calibration-curve cache, shared by runs and processes; "
              f"'{MEMORY_ONLY}' keeps curves in memory only (default: $BEARING_ROS_CACHE, else "
              f"{default_cache_dir()})")
+    parser.add_argument(
+        "--exact-rig", action="store_true",
+        help="take the assumed rig as exactly the model (no nuisances, gain known, the stated "
+             "spall only): a self-consistency check on the model's own records; on any other "
+             "rig a wrong clearance with a tight interval")
 
 
 def calibrator_from_args(args: argparse.Namespace) -> Calibrator:
-    """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--calibration-cache``."""
-    return Calibrator(store=open_store(args.calibration_cache))
+    """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--calibration-cache`` and
+    ``--exact-rig``."""
+    settings = EXACT_RIG if args.exact_rig else CalibrationSettings()
+    return Calibrator(settings, store=open_store(args.calibration_cache))

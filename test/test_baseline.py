@@ -1,0 +1,258 @@
+"""Baseline calibration (issue 11): a record of the rig at a known clearance carries the rig's
+gain and transfer to later records of it, so their clearance is estimated relative to it.
+
+The rig of these tests is not the model: its sensor reads 30 % high and its housing damping is
+1.5 times the paper's, so every check here compares with what the estimator did not calibrate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bearing_ros.analysis import estimator
+from bearing_ros.analysis.monitor import RollingMonitor
+from bearing_ros.physics.bearing import get_bearing
+from bearing_ros.physics.model import Operating, Structure, make_model
+from bearing_ros.physics.rig import noise_generator, sensor_output
+
+from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, small_calibrator
+
+B6206 = get_bearing("6206")
+GAIN = 1.3
+RIG = replace(Structure(), housing_damping_ns_per_m=1.5 * Structure().housing_damping_ns_per_m)
+
+
+def rig_record(condition: str, clearance_um: float, seed: int, duration_s: float = 2.0
+               ) -> np.ndarray:
+    """Y of ``GAIN * a + noise`` of the rig, after 0.6 s of settling."""
+    from bearing_ros.physics.integrator import simulate
+
+    model = make_model(B6206, Operating(condition=condition, clearance_um=clearance_um), RIG)
+    a = simulate(model, duration_s + 0.6, FS, seed=seed)[1, int(0.6 * FS):]
+    return sensor_output(a, GAIN, NOISE_RMS, noise_generator(seed))
+
+
+def judge(x: np.ndarray, **kwargs) -> estimator.HealthReport:
+    return estimator.assess_record(x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
+                                   calibrator=small_calibrator(), **kwargs)[1]
+
+
+def width(report: estimator.HealthReport) -> float:
+    return report.clearance_um_high - report.clearance_um_low
+
+
+@pytest.mark.parametrize("condition, truth", [("outer", 47.5), ("inner", 67.5)])
+def test_a_baseline_of_the_same_rig_narrows_the_interval_around_the_truth(condition,
+                                                                          truth) -> None:
+    baseline = judge(rig_record(condition, 12.5, 31), baseline_clearance_um=12.5).baseline
+    assert baseline is not None and baseline.condition == condition
+    assert baseline.level_ratio == pytest.approx(GAIN, rel=0.25)  # the gain, and the damping
+    alone, relative = judge(rig_record(condition, truth, 32)), \
+        judge(rig_record(condition, truth, 32), baseline=baseline)
+    assert relative.clearance_um_low <= truth <= relative.clearance_um_high
+    assert abs(relative.clearance_um - truth) <= 8.0
+    assert width(relative) < 0.6 * width(alone)
+    assert abs(relative.spall_width_mm - Operating.defect_width_mm) <= 0.1
+    assert relative.weights["rms"] > 0  # the level counts once the baseline fixes the gain
+    assert relative.fault == alone.fault == condition  # the fault call does not change
+
+
+def test_a_baseline_from_an_iso_class_is_wider_than_a_measured_one() -> None:
+    x = rig_record("outer", 12.5, 31)
+    clearance, sd = estimator.class_clearance("CN", B6206)
+    assert (clearance, sd) == pytest.approx((12.5, 15.0 / math.sqrt(12)))
+    measured = judge(x, baseline_clearance_um=12.5).baseline
+    assumed = judge(x, baseline_clearance_um=clearance, baseline_clearance_sd_um=sd).baseline
+    record = rig_record("outer", 47.5, 32)
+    exact, loose = judge(record, baseline=measured), judge(record, baseline=assumed)
+    assert loose.clearance_um_low <= 47.5 <= loose.clearance_um_high
+    assert width(loose) > width(exact)
+
+
+def test_a_window_of_another_condition_or_point_is_estimated_without_the_baseline() -> None:
+    baseline = judge(rig_record("outer", 12.5, 31), baseline_clearance_um=12.5).baseline
+    inner = rig_record("inner", 47.5, 33)
+    assert judge(inner, baseline=baseline).clearance_um == judge(inner).clearance_um
+    assert any("the baseline is outer" in r for r in judge(inner, baseline=baseline).reasons)
+    from bearing_ros.analysis.calibration import baseline_point_key
+
+    assert baseline.applies_at(small_point())
+    elsewhere = replace(baseline, point_key=baseline_point_key(replace(small_point(),
+                                                                       load_n=800.0)))
+    outer = rig_record("outer", 47.5, 32)
+    report = judge(outer, baseline=elsewhere)
+    assert report.clearance_um == judge(outer).clearance_um
+    assert any("another operating point" in r for r in report.reasons)
+
+
+@pytest.mark.parametrize("clearance, error", [
+    (400.0, "outside the calibrated range"), (-1.0, "non-negative"), (math.nan, "finite")])
+def test_a_baseline_that_cannot_be_one_is_refused_in_one_line(clearance, error) -> None:
+    with pytest.raises(ValueError, match=error):
+        judge(rig_record("outer", 12.5, 31), baseline_clearance_um=clearance)
+
+
+def test_a_ball_fault_cannot_be_a_baseline() -> None:
+    report = judge(rig_record("outer", 12.5, 31))
+    ball = replace(report, fault="ball")
+    with pytest.raises(ValueError, match="judged ball"):
+        estimator.fit_baseline(ball, report.features, small_point(), small_calibrator(), 12.5)
+
+
+def small_point():
+    """The operating point ``judge`` takes its records at."""
+    return estimator.OperatingPoint(B6206, RPM, LOAD_N, FS, noise_rms=NOISE_RMS)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("12.5", (12.5, 0.0, "measured")), (" CN ", (12.5, 15.0 / math.sqrt(12), "ISO class CN "
+                                                                            "assumed")),
+    ("", None)])
+def test_a_baseline_is_given_as_a_clearance_or_a_class(text, expected) -> None:
+    got = estimator.baseline_clearance(text, B6206)
+    if expected is None:
+        assert got is None
+    else:
+        assert got[:2] == pytest.approx(expected[:2]) and got[2] == expected[2]
+
+
+@pytest.mark.parametrize("text, error", [("C9", "no ISO class 'C9'"), ("-3", "non-negative"),
+                                         ("nan", "finite"), ("big", "no ISO class")])
+def test_a_bad_baseline_text_is_refused(text, error) -> None:
+    with pytest.raises(ValueError, match=error):
+        estimator.baseline_clearance(text, B6206)
+    with pytest.raises(ValueError, match="needs the bearing"):
+        estimator.baseline_clearance("CN", None)
+
+
+def test_the_monitor_marks_the_next_window_and_keeps_the_old_baseline_on_refusal() -> None:
+    monitor = RollingMonitor(FS, B6206, RPM, LOAD_N, 1.0, 0.5, noise_rms=NOISE_RMS,
+                             calibrator=small_calibrator(), structure=Structure())
+    monitor.mark_baseline(12.5, source="measured")
+    first = monitor.push(rig_record("outer", 12.5, 31, duration_s=1.0))
+    assert len(first) == 1 and first[0].baseline is not None
+    assert any(r.startswith("baseline set (measured): 12.5 um, outer") for r in first[0].reasons)
+    kept = monitor.baseline
+    assert monitor.news and monitor.news[-1].startswith("baseline set")
+    monitor.mark_baseline(400.0)  # beyond the calibration: the model refuses that window
+    worn = rig_record("outer", 47.5, 32, duration_s=2.0)  # later: a stream of its own
+    refused = monitor.push(worn[:int(FS)], first_sample=int(100 * FS))
+    assert any(r.startswith("baseline refused") for r in refused[0].reasons)
+    assert monitor.baseline is kept
+    later = monitor.push(worn[int(FS):], first_sample=int(101 * FS))
+    assert later and all(r.baseline is None for r in later)  # only the marked window carries it
+    for r in later:  # relative to the baseline: the truth inside an interval < 30 um wide
+        assert r.clearance_um_low <= 47.5 <= r.clearance_um_high and width(r) < 30.0
+    with pytest.raises(ValueError):
+        monitor.mark_baseline(math.inf)
+    monitor.drop_baseline()
+    assert monitor.baseline is None
+
+
+def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update() -> None:
+    """``StreamMonitor.set_baseline`` as the node calls it: a class with no bearing known yet (no
+    metadata, no fallback) is refused; a number marks the first judged window, the notice says
+    so, later updates name the baseline; ``""`` drops it."""
+    from bearing_ros.analysis.stream_monitor import MonitorSettings, StreamFacts, StreamMonitor
+    from bearing_ros.io.stream import Chunk
+
+    with pytest.raises(ValueError, match="needs the bearing"):
+        StreamMonitor().set_baseline("CN")
+    monitor = StreamMonitor(MonitorSettings(hop_s=0.5), small_calibrator(),
+                            fallback=StreamFacts(FS, B6206, RPM, LOAD_N, NOISE_RMS))
+    monitor.set_baseline("12.5")
+    x = rig_record("outer", 12.5, 31, duration_s=1.5)
+    n = int(0.1 * FS)
+    updates = []
+    for k in range(x.size // n):
+        monitor.arrived()
+        updates += monitor.chunk(Chunk(k * n, k, np.vstack([x[k * n:(k + 1) * n]] * 2)))
+    assert len(updates) == 2
+    assert updates[0].report.baseline is not None and updates[1].report.baseline is None
+    assert all(u.baseline.startswith("12.5 um, outer") for u in updates)
+    assert any(line.startswith("baseline set (measured)") for line in monitor.notices)
+    monitor.set_baseline("")
+    assert monitor.baseline is None
+
+
+def test_analyze_takes_a_baseline_for_a_record_and_for_a_log(tmp_path, capsys,
+                                                             monkeypatch) -> None:
+    """``bearing-ros analyze FILE --baseline BASE --baseline-clearance-um C`` (or an ISO class),
+    in-process with the small calibration: a record and a log of the worn rig, each estimated
+    relative to the rig's baseline record; a missing clearance, a clearance without a baseline
+    and a log as the baseline are one-line errors."""
+    import json
+
+    from bearing_ros import cli
+    from bearing_ros.commands import analyze
+    from bearing_ros.io import stream
+    from test_analyze_meta import write_log
+
+    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
+    base, rec, log = tmp_path / "base.npz", tmp_path / "rec.npz", tmp_path / "rec.mcap"
+    np.savez(base, accel_m_s2=np.vstack([rig_record("outer", 12.5, 31)] * 2))
+    worn = rig_record("outer", 47.5, 32)
+    np.savez(rec, accel_m_s2=np.vstack([worn, worn]))
+    write_log(log, stream.StreamMeta.create(FS, B6206, Operating(condition="outer"),
+                                            noise_rms=NOISE_RMS, stream_id="a"),
+              np.vstack([worn, worn]))
+    common = ["--fs", str(FS), "--rpm", str(RPM), "--noise-rms", str(NOISE_RMS)]
+    for target in (rec, log):  # the log states what common says; the baseline record does not
+        assert cli.main(["analyze", str(target), *common, "--json", "--baseline", str(base),
+                         "--baseline-clearance-um", "12.5"]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["baseline"].startswith("12.5 um, outer, spall 0.80 mm")
+        reports = data.get("updates", [data])
+        assert all(r["clearance_um_low"] <= 47.5 <= r["clearance_um_high"] for r in reports)
+        assert all(r["clearance_um_high"] - r["clearance_um_low"] < 30.0 for r in reports)
+    assert cli.main(["analyze", str(rec), *common, "--json", "--baseline", str(base),
+                     "--baseline-iso-class", "CN"]) == 0
+    assert json.loads(capsys.readouterr().out)["baseline"].startswith("12.5 +/- 4.3 um")
+    saved = tmp_path / "kept.json"  # as the monitor keeps it (baseline_file)
+    estimator.assess_record(np.vstack([rig_record("outer", 12.5, 31)] * 2)[1], FS, B6206, RPM,
+                            LOAD_N, noise_rms=NOISE_RMS, calibrator=small_calibrator(),
+                            baseline_clearance_um=12.5)[1].baseline.save(saved)
+    assert cli.main(["analyze", str(rec), *common, "--json", "--baseline", str(saved)]) == 0
+    kept = json.loads(capsys.readouterr().out)
+    assert kept["baseline"].startswith("12.5 um, outer") and \
+        kept["clearance_um_low"] <= 47.5 <= kept["clearance_um_high"]
+    (tmp_path / "broken.json").write_text("{")
+    for args, error in (
+            (["--baseline", str(base)], "--baseline needs its clearance"),
+            (["--baseline-clearance-um", "12.5"], "--baseline-clearance-um needs --baseline"),
+            (["--baseline", str(log), "--baseline-iso-class", "CN"], "a baseline is a record"),
+            (["--baseline", str(base), "--baseline-iso-class", "C7"], "no ISO class 'C7'"),
+            (["--baseline", str(saved), "--baseline-clearance-um", "3"], "holds its clearance"),
+            (["--baseline", str(tmp_path / "broken.json")], "broken.json: not a baseline"),
+            (["--baseline", str(tmp_path / "none.json")], "none.json: No such file")):
+        assert cli.main(["analyze", str(rec), *common, *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert error in err and "\n" not in err, err
+
+
+def test_a_baseline_survives_json_and_a_broken_one_is_refused() -> None:
+    from bearing_ros.analysis.calibration import Baseline
+
+    baseline = judge(rig_record("outer", 12.5, 31), baseline_clearance_um=12.5).baseline
+    again = Baseline.from_json(baseline.to_json())
+    record = rig_record("outer", 47.5, 32)
+    a, b = judge(record, baseline=baseline), judge(record, baseline=again)
+    assert (a.clearance_um, a.clearance_um_low, a.clearance_um_high) == \
+        (b.clearance_um, b.clearance_um_low, b.clearance_um_high)
+    assert again.describe() == baseline.describe() and again.applies_at(small_point())
+    healthy = judge(rig_record("normal", 12.5, 31), baseline_clearance_um=12.5).baseline
+    assert math.isnan(Baseline.from_json(healthy.to_json()).width_mm)
+    import json
+
+    text = baseline.to_json()
+    nan = json.loads(text)
+    nan["offset"][0] = math.nan
+    for broken, error in ((text[:40], "not a baseline"), ("{}", "format None"),
+                          (text.replace('"offset": [', '"offset": [1.0, '), "wrong shape"),
+                          (json.dumps(nan), "non-finite")):
+        with pytest.raises(ValueError, match=error):
+            Baseline.from_json(broken)
