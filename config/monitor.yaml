@@ -20,4 +20,6 @@
     hysteresis_updates: 5    # windows in a row that move a level the interval does not decide
     hardware_id: ""          # status hardware_id; "": the bearing's designation
     structure_file: ""       # YAML rig assumed (Structure fields, sensor_gain); "": the paper's
+    baseline: ""             # set live: next window is the baseline at this clearance (um, or ISO class e.g. CN); "": none
+    baseline_file: ""        # JSON file keeping the baseline across restarts; "": not kept
     calibration_cache: ""    # curve cache dir; "": $BEARING_ROS_CACHE or ~/.cache/bearing_ros; "memory": none

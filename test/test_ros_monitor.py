@@ -22,6 +22,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import Float64MultiArray, String
 
+from bearing_ros.analysis.calibration import Baseline
 from bearing_ros.analysis.stream_monitor import COUNTERS, status_name
 from bearing_ros.io import stream
 from bearing_ros.nodes.common import latched_qos, multiarray_layout, reliable_qos
@@ -75,7 +76,8 @@ def rig(tmp_path_factory):
         intruder = probe.node.create_publisher(Float64MultiArray, "/vibration", reliable_qos(1))
         probe.node.create_publisher(String, "/vibration/meta", latched_qos())
         probe.node.create_publisher(Float64MultiArray, "/vibration/speed", reliable_qos(1))
-        procs = {"monitor": nodes.start("monitor"),
+        procs = {"monitor": nodes.start("monitor", "-p",
+                                        f"baseline_file:={tmp / 'baseline.json'}"),
                  "recorder": nodes.start("recorder", "-p", f"output:={tmp / 'live.mcap'}", "-p",
                                          "topics:=[vibration, vibration/meta, vibration/speed, "
                                          "/diagnostics]")}
@@ -231,3 +233,49 @@ def test_a_10_million_sample_chunk_is_refused_and_costs_nothing_lasting(rig, res
     assert after - before < 50.0, (before, after)
     log = rig["procs"]["monitor"].output()
     assert "refused chunk seq=0: 10000000 samples per axis" in log, log
+
+
+def test_the_baseline_parameter_marks_a_window_and_a_bad_one_changes_nothing(rig,
+                                                                             restart) -> None:
+    """``baseline`` set over SetParameters, as ``bearing-ros param set`` does: an unknown class
+    is refused with the reason and changes nothing; ``CN`` marks the next window (the stream's
+    healthy 6206 at 10 um, inside CN), later statuses name the baseline; a number (a double, as
+    ``param set`` sends 12.5) marks one measured; ``''`` drops it. The monitor keeps it in its
+    ``baseline_file`` and a monitor started with that file loads it."""
+    from rclpy.parameter import Parameter
+
+    probe = rig["probe"]
+    result = probe.set_parameter("/monitor", "baseline", Parameter.Type.STRING, "C9")
+    assert not result.successful and "no ISO class 'C9'" in result.reason
+    assert probe.get_parameter("/monitor", "baseline") == ""
+    marked = time.monotonic()
+    assert probe.set_parameter("/monitor", "baseline", Parameter.Type.STRING, "CN").successful
+    taken = first_status(rig, marked, 30, "an update judged against the baseline",
+                         lambda s: s[3].get("baseline", "").startswith("12.5 +/- 4.3 um, normal"))
+    assert taken[1] != DiagnosticStatus.ERROR
+    assert "baseline set (ISO class CN assumed)" in rig["procs"]["monitor"].output()
+    measured = time.monotonic()  # a number, as `param set /monitor baseline 12.5` sends it
+    assert probe.set_parameter("/monitor", "baseline", Parameter.Type.DOUBLE, 12.5).successful
+    first_status(rig, measured, 30, "an update against the measured baseline",
+                 lambda s: s[3].get("baseline", "").startswith("12.5 um, normal"))
+    kept = rig["tmp"] / "baseline.json"  # the monitor's baseline_file
+    assert kept.exists() and Baseline.load(kept).describe().startswith("12.5 um, normal")
+    saved = kept.read_text()
+    dropped = time.monotonic()
+    assert probe.set_parameter("/monitor", "baseline", Parameter.Type.STRING, "").successful
+    first_status(rig, dropped, 30, "an update without the baseline",
+                 lambda s: s[1] != DiagnosticStatus.STALE and s[3].get("baseline") == "")
+    assert not kept.exists()
+    # a monitor started with a kept baseline loads it; a broken file is named, and it runs on
+    # (in a namespace of their own: no stream, no calibration)
+    (rig["tmp"] / "again.json").write_text(saved)
+    (rig["tmp"] / "broken.json").write_text("{")
+    starts = {name: rig["nodes"].start("monitor", "-r", f"__ns:=/{name}", "-p",
+                                       f"baseline_file:={rig['tmp'] / (name + '.json')}")
+              for name in ("again", "broken")}
+    wanted = {"again": "baseline loaded from", "broken": "baseline not loaded, starting without"}
+    probe.spin_until(lambda: all(wanted[n] in p.output() for n, p in starts.items()), 60,
+                     "both monitors to say what became of their baseline files")
+    assert "broken.json: not a baseline" in starts["broken"].output()
+    for proc in starts.values():
+        assert proc.stop() == 0

@@ -189,7 +189,7 @@ def _line(elapsed: float, set_um: str, v: dict[str, str]) -> str:
 
     return (f"{elapsed:6.1f} {set_um:>7} {num('clearance_um'):>9}  "
             f"[{num('clearance_um_low')}, {num('clearance_um_high')}]".ljust(44)
-            + f"{v.get('iso_class', '-'):<10} {v.get('fault', '-'):>7} "
+            + f"{v.get('iso_class', '-'):<21} {v.get('fault', '-'):>7} "
             f"({num('fault_confidence', '.2f')})  {v.get('health', '-'):<6}"
             f"{num('latency_ms', '.0f'):>6}")
 
@@ -255,7 +255,7 @@ def run(args: argparse.Namespace) -> int:
         waiting = WaitingLines()
         backlog = Backlog()
         print(f"{'t_s':>6} {'set_um':>7} {'est_um':>9}  {'interval_um':<16}"
-              f"{'ISO':<10} {'fault':>7} (conf)  health  lat_ms")
+              f"{'ISO':<21} {'fault':>7} (conf)  health  lat_ms")
         while True:
             rclpy.spin_once(node, timeout_sec=0.1)
             dead = [n for n, c in children.items() if c.poll() is not None]

@@ -36,7 +36,12 @@ The stream's facts come from its metadata; the parameters ``fs_hz``, ``bearing``
 ``bearing_file``), ``rpm``,
 ``load_n``, ``noise_rms``, ``defect_width_mm`` and ``defect_depth_mm`` hold until metadata
 arrives, or always with ``use_stream_meta: false`` (a real sensor). ``structure_file`` is the
-rig the monitor assumes (:mod:`bearing_ros.physics.rig`; no stream states it). A slow update
+rig the monitor assumes (:mod:`bearing_ros.physics.rig`; no stream states it). Setting
+``baseline`` (``bearing-ros param set /monitor baseline 12.5``, or ``CN``) marks the next window
+as the rig's baseline at that clearance (:mod:`bearing_ros.analysis.estimator`): later windows of
+the same condition are estimated relative to it; the status's ``baseline`` value says which one
+is in force, the log whether the model took or refused it; ``baseline_file`` keeps it across
+restarts. A slow update
 (calibrating a new operating point) delays results but loses no chunk; a message the core
 cannot take is counted and logged once per kind; nothing stops the node. Under Fast DDS (the
 default RMW) the process loads ``config/fastdds_monitor.xml`` unless the user configures Fast
@@ -51,14 +56,17 @@ import queue
 import threading
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Callable, MutableMapping
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from ..analysis.calibration import Calibrator
+from ..analysis.calibration import Baseline, Calibrator
+from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
 from ..analysis.store import MEMORY_ONLY, open_store
 from ..analysis.stream_monitor import (STALE, MonitorSettings, StreamFacts, StreamMonitor,
@@ -67,11 +75,11 @@ from ..io.stream import (CHANNELS, META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH,
                          VIBRATION_TOPIC, MalformedChunk, parse_chunk, parse_speed_chunk)
 from ..limits import LIMITS
 from ..physics.model import Operating
-from ..physics.rig import Rig, load_rig_file
+from ..physics.rig import load_rig_file
 from .common import (BEARING_FILE_SPEC, BEARING_SPEC, FS_SPEC, HEALTH_LEVEL_TOPIC, HEALTH_SCALARS,
                      NOISE_SPEC, STRUCTURE_FILE_SPEC, ParamSpec, StoppableNode, bearing_of,
-                     declare, health_topic, latched_qos, multiarray_layout, operating_spec,
-                     reliable_qos, run)
+                     check_changes, declare, health_topic, latched_qos, multiarray_layout,
+                     operating_spec, reliable_qos, run)
 
 HEARTBEAT_S = 1.0
 """Longest time between two statuses, s."""
@@ -111,6 +119,12 @@ PARAMETERS = (
     replace(STRUCTURE_FILE_SPEC, description="YAML structure file of the rig assumed: its "
             "structure makes the curves, its sensor_gain divides the samples; '': the paper's "
             "rig, gain 1", read_only=True),
+    ParamSpec("baseline", "", "mark the next window as the baseline, the rig's clearance "
+              "estimates relative to it: its clearance in um (measured, e.g. 12.5) or its ISO "
+              "class (e.g. CN: the class's range assumed); '': no baseline"),
+    ParamSpec("baseline_file", "", "JSON file the baseline is kept in across restarts: read at "
+              "start, written when a baseline is set, removed when it is dropped; '': not kept",
+              read_only=True),
     ParamSpec("calibration_cache", "",
               "directory of the calibration-curve cache shared with other processes; '': "
               f"$BEARING_ROS_CACHE, else ~/.cache/bearing_ros; '{MEMORY_ONLY}': in memory only",
@@ -132,10 +146,11 @@ class MonitorNode(Node, StoppableNode):
                                p["noise_rms"], p["defect_width_mm"], p["defect_depth_mm"])
         settings = MonitorSettings(p["window_s"], p["hop_s"], CHANNELS.index(p["channel"]),
                                    p["max_chunk_s"], p["hysteresis_updates"],
-                                   rig=load_rig_file(p["structure_file"]) if p["structure_file"]
-                                   else Rig())
+                                   rig=load_rig_file(p["structure_file"]))
         self._core = StreamMonitor(settings, Calibrator(store=open_store(p["calibration_cache"])),
                                    fallback=fallback, use_stream_meta=p["use_stream_meta"])
+        self._baseline_file = Path(p["baseline_file"]) if p["baseline_file"] else None
+        self._kept = self._load_baseline()
         self._hardware_id = p["hardware_id"]
         self._name = status_name(self.get_fully_qualified_name())
         self._stop = threading.Event()
@@ -160,8 +175,65 @@ class MonitorNode(Node, StoppableNode):
         self.create_subscription(Float64MultiArray, VIBRATION_TOPIC, self._on_chunk,
                                  reliable_qos(VIBRATION_QOS_DEPTH))
         self.create_timer(settings.hop_s / 2, self._heartbeat)
+        self.add_on_set_parameters_callback(self._check)
+        self.add_post_set_parameters_callback(self._accept)
+        if p["baseline"]:
+            self._queue.put(("baseline", p["baseline"]))
         self._thread = threading.Thread(target=self._work, name="monitor", daemon=True)
         self._thread.start()
+
+    # --- the baseline file ------------------------------------------------------------------------
+
+    def _load_baseline(self) -> Baseline | None:
+        """The baseline of ``baseline_file``, handed to the core (None: no file, or a broken one,
+        which is logged by name: the monitor starts without a baseline)."""
+        path = self._baseline_file
+        if path is None or not path.exists():
+            return None
+        try:
+            self._core.baseline = Baseline.load(path)
+        except (OSError, ValueError) as exc:
+            self.get_logger().error(f"baseline not loaded, starting without one: {exc}")
+            return None
+        self.get_logger().info(f"baseline loaded from {path}: {self._core.baseline.describe()}")
+        return self._core.baseline
+
+    def _keep_baseline(self) -> None:
+        """Write (or remove) ``baseline_file`` when the core's baseline changed; a write that
+        fails is logged and tried again at the next change."""
+        baseline = self._core.baseline
+        if self._baseline_file is None or baseline is self._kept:
+            return
+        try:
+            if baseline is None:
+                self._baseline_file.unlink(missing_ok=True)
+            else:
+                baseline.save(self._baseline_file)
+        except OSError as exc:
+            self.get_logger().error(f"baseline not kept in {self._baseline_file}: {exc}")
+            return
+        self._kept = baseline
+
+    # --- parameters (executor thread) -----------------------------------------------------------
+
+    def _check(self, params: list[Any]) -> SetParametersResult:
+        reason = check_changes(PARAMETERS, params)
+        for param in params:
+            if reason is None and param.name == "baseline":
+                facts = self._core.facts
+                try:
+                    baseline_clearance(param.value, facts.bearing if facts else None)
+                except ValueError as exc:
+                    reason = str(exc)
+        if reason is not None:
+            self.get_logger().warning(f"refused: {reason}")
+        return SetParametersResult(successful=reason is None, reason=reason or "")
+
+    def _accept(self, params: list[Any]) -> None:
+        """A new ``baseline``: the worker marks the next window (in order with the chunks)."""
+        for param in params:
+            if param.name == "baseline":
+                self._queue.put(("baseline", param.value))
 
     # --- executor thread: parse and queue -------------------------------------------------------
 
@@ -206,7 +278,8 @@ class MonitorNode(Node, StoppableNode):
 
     def _handle(self, kind: str, *args: Any) -> None:
         handler = {"meta": self._core.meta, "reject": self._core.reject,
-                   "chunk": self._core.chunk, "speed": self._core.speed}[kind]
+                   "chunk": self._core.chunk, "speed": self._core.speed,
+                   "baseline": self._core.set_baseline}[kind]
         try:
             updates = handler(*args) or []
         except Exception as exc:  # a bug must not stop the monitor: say so, go on
@@ -215,6 +288,7 @@ class MonitorNode(Node, StoppableNode):
         for line in self._core.notices:
             self.get_logger().warning(line)
         self._core.notices.clear()
+        self._keep_baseline()
         with self._publishing:
             if self._stop.is_set():  # shut down while this ran: the publishers may be gone
                 return
