@@ -153,25 +153,34 @@ def test_the_mismatch_grid_plan_and_summary() -> None:
         for axis, (low, high, _) in bench.MISMATCH_RANGES.items():
             assert low <= truth[axis] <= high
     assert all(c % 5 for c in bench.MISMATCH_CLEARANCE_UM)  # off the 5 um nodes
-    row = dict(condition="outer", clearance_um=30.0, truth=(), group="x", fault="outer",
-               model_fit=1.0, width_mm=0.8)
-    cases = [bench.MismatchCase(**row, estimate_um=e, low_um=lo, high_um=hi)
-             for e, lo, hi in ((31.0, 20.0, 40.0), (math.nan,) * 3, (60.0, 50.0, 70.0))]
+    row = dict(condition="outer", clearance_um=30.0, truth=(("defect_width_mm", 0.7),),
+               group="x", fault="outer", model_fit=1.0)
+    cases = [bench.MismatchCase(**row, estimate_um=e, low_um=lo, high_um=hi, width_mm=w)
+             for e, lo, hi, w in ((31.0, 20.0, 40.0, 0.75), (*(math.nan,) * 3, 0.7),
+                                  (60.0, 50.0, 70.0, 1.0))]
     summary = bench.mismatch_summary(cases)
     assert summary["honest"] == pytest.approx(2 / 3) and summary["answered"] == pytest.approx(2 / 3)
     assert summary["mae_um"] == pytest.approx(15.5) and summary["interval_width_um"] == 20.0
+    assert summary["spall_mae_mm"] == pytest.approx(0.175)
+    assert summary["spall_within_0.1mm"] == pytest.approx(0.5)
 
 
 @pytest.mark.slow
 def test_mismatch_grid() -> None:
-    """The issue-11 grid with the default calibration (minutes): honest in >= 95 % of cases;
-    where only the gain is off by <= 10 %, >= 80 % answered with MAE <= 8 um."""
+    """The issue-11 grid with the default calibration (minutes), the issue's targets: honest in
+    >= 95 % of cases without and with a baseline; where only the gain is off by <= 10 %, >= 80 %
+    answered with MAE <= 8 um without one; with a baseline of the same rig >= 80 % answered,
+    MAE <= 5 um and the spall width within 0.1 mm (on average, and in >= 90 % of the answered).
+    """
     from bearing_ros.bench.monitor import run_mismatch
 
-    groups = run_mismatch(B6206, cal.Calibrator(store=store.open_store()))["groups"]
-    assert groups["all"]["honest"] >= 0.95
-    assert groups["gain_within_10pct"]["answered"] >= 0.8
-    assert groups["gain_within_10pct"]["mae_um"] <= 8.0
+    result = run_mismatch(B6206, cal.Calibrator(store=store.open_store()))
+    without, with_ = result["groups_without_baseline"], result["groups_with_baseline"]
+    assert without["all"]["honest"] >= 0.95 and with_["all"]["honest"] >= 0.95
+    assert without["gain_within_10pct"]["answered"] >= 0.8
+    assert without["gain_within_10pct"]["mae_um"] <= 8.0
+    assert with_["all"]["answered"] >= 0.8 and with_["all"]["mae_um"] <= 5.0
+    assert with_["all"]["spall_mae_mm"] <= 0.1 and with_["all"]["spall_within_0.1mm"] >= 0.9
 
 
 def test_a_real_outer_race_fault_is_not_explained_by_varying_compliance(cwru_dir) -> None:

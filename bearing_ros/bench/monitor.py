@@ -28,7 +28,7 @@ import os
 import statistics
 import time
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
@@ -36,6 +36,9 @@ from ..analysis.calibration import Calibrator
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 from ..physics.rig import noise_generator, sensor_output
+
+if TYPE_CHECKING:
+    from ..analysis.estimator import HealthReport
 
 GRID_RPM = (1500.0, 1800.0)
 GRID_LOAD_N = (800.0, 1600.0)
@@ -228,6 +231,9 @@ MISMATCH_CONDITIONS = ("outer", "inner")
 MISMATCH_CLEARANCE_UM = (7.5, 27.5, 52.5, 77.5, 97.5)
 """True clearances of the mismatch grid, um: all between the calibration's 5 um nodes."""
 MISMATCH_SEED = 9191
+BASELINE_CLEARANCE_UM = 12.5
+"""Clearance of the baseline records, um: a new 6206 in ISO class CN (5-20 um), between the
+calibration's nodes."""
 MISMATCH_AXES: dict[str, tuple[float, ...]] = {
     "sensor_gain": (0.5, 0.8, 0.9, 0.95, 1.05, 1.1, 1.25, 2.0),
     "housing_damping_factor": (0.5, 2.0),
@@ -271,9 +277,31 @@ class MismatchCase:
         return math.isfinite(self.estimate_um)
 
     @property
+    def true_width_mm(self) -> float:
+        return dict(self.truth)["defect_width_mm"]
+
+    @property
     def honest(self) -> bool:
         """No estimate, or the truth inside the interval."""
         return not self.answered or self.low_um <= self.clearance_um <= self.high_um
+
+    @classmethod
+    def judged(cls, condition: str, clearance_um: float, truth: Mapping[str, float],
+               group: str, report: "HealthReport | None") -> "MismatchCase":
+        """A case from the monitor's report (None: not judged, e.g. its baseline refused)."""
+        case = (condition, clearance_um, tuple(sorted(truth.items())), group)
+        if report is None:
+            return cls(*case, "", *(math.nan,) * 5)
+        return cls(*case, report.fault, report.clearance_um, report.clearance_um_low,
+                   report.clearance_um_high, report.model_fit, report.spall_width_mm)
+
+    def to_dict(self) -> dict[str, object]:
+        """The case as JSON values (NaN as None, the truth as a mapping)."""
+        return {"condition": self.condition, "clearance_um": self.clearance_um,
+                "group": self.group, "truth": dict(self.truth), "fault": self.fault,
+                "estimate_um": _finite(self.estimate_um), "low_um": _finite(self.low_um),
+                "high_um": _finite(self.high_um), "model_fit": _finite(self.model_fit),
+                "width_mm": _finite(self.width_mm)}
 
 
 def mismatch_truths(combined: int = MISMATCH_COMBINED, seed: int = MISMATCH_SEED
@@ -313,33 +341,71 @@ def run_mismatch(bearing: Bearing, calibrator: Calibrator,
     1600 N stated, 0.5 m/s^2 noise, 0.8 mm spall, the paper's structure, gain 1), judged by
     :func:`~bearing_ros.analysis.estimator.assess_record` told the assumed values; a record is
     ``gain * acceleration + noise`` (:func:`~bearing_ros.physics.rig.sensor_output`), 2 s after
-    0.55 s settling, seeds unlike the calibration's.
-    Reports, over all and per group, the share of honest cases (no estimate, or the truth inside
-    the 95 % interval), the share answered, MAE and mean interval width of the answered."""
+    0.55 s settling, seeds unlike the calibration's. Every record is judged twice: as it is, and
+    relative to a baseline of the same rig (same condition and spall) at
+    :data:`BASELINE_CLEARANCE_UM`, known (a baseline the model refuses leaves its records
+    without an estimate).
+    Reports, over all and per group, without and with the baseline, the share of honest cases
+    (no estimate, or the truth inside the 95 % interval), the share answered, MAE and mean
+    interval width of the answered, and how far their spall width is off."""
     from ..analysis.estimator import assess_record
     from ..physics.batch import simulate_batch
 
     t0 = time.perf_counter()
     truths = mismatch_truths(combined)
     plan = [(c, k, g, t) for c in MISMATCH_CONDITIONS for k in clearances_um for g, t in truths]
-    models = [_truth_model(bearing, c, k, t) for c, k, _, t in plan]
+    bases = [(c, BASELINE_CLEARANCE_UM, g, t) for c in MISMATCH_CONDITIONS for g, t in truths]
+    # each case's baseline: the record of its condition and truth (truths[n] is bases[.. + n])
+    base_of = [MISMATCH_CONDITIONS.index(c) * len(truths) + n
+               for c in MISMATCH_CONDITIONS for _ in clearances_um for n in range(len(truths))]
+    models = [_truth_model(bearing, c, k, t) for c, k, _, t in plan + bases]
     settle = int(round(GRID_SETTLE_S * BENCH_FS_HZ))
     clean = simulate_batch(models, GRID_DURATION_S + settle / BENCH_FS_HZ, BENCH_FS_HZ,
                            seed=MISMATCH_SEED)[:, 1, settle:]
     rng = noise_generator(MISMATCH_SEED)
     records = [sensor_output(a, t["sensor_gain"], GRID_NOISE_RMS, rng)
-               for a, (_, _, _, t) in zip(clean, plan)]
+               for a, (_, _, _, t) in zip(clean, plan + bases)]
     simulated_s = time.perf_counter() - t0
-    cases = []
-    for (condition, clearance, group, truth), x in zip(plan, records):
-        _, report = assess_record(x, BENCH_FS_HZ, bearing, Operating.rpm,
-                                  Operating.load_n, noise_rms=GRID_NOISE_RMS,
-                                  calibrator=calibrator)
-        cases.append(MismatchCase(condition, clearance, tuple(sorted(truth.items())), group,
-                                  report.fault, report.clearance_um, report.clearance_um_low,
-                                  report.clearance_um_high, report.model_fit,
-                                  report.spall_width_mm))
-    groups: dict[str, list[MismatchCase]] = {"all": cases}
+
+    def judge(x: np.ndarray, **kwargs):
+        return assess_record(x, BENCH_FS_HZ, bearing, Operating.rpm, Operating.load_n,
+                             noise_rms=GRID_NOISE_RMS, calibrator=calibrator, **kwargs)[1]
+
+    baselines, refused = [], []
+    for (condition, clearance, group, truth), x in zip(bases, records[len(plan):]):
+        try:
+            baselines.append(judge(x, baseline_clearance_um=clearance).baseline)
+        except ValueError as exc:
+            baselines.append(None)
+            refused.append(f"{condition} {group} {truth}: {exc}")
+    cases: dict[str, list[MismatchCase]] = {"without": [], "with": []}
+    for (condition, clearance, group, truth), x, b in zip(plan, records, base_of):
+        baseline = baselines[b]
+        cases["without"].append(MismatchCase.judged(condition, clearance, truth, group,
+                                                    judge(x)))
+        cases["with"].append(MismatchCase.judged(condition, clearance, truth, group,
+                                                 judge(x, baseline=baseline) if baseline
+                                                 else None))
+    out: dict[str, object] = {}
+    for name, rows in cases.items():
+        out[f"groups_{name}_baseline"] = _mismatch_groups(rows)
+        out[f"cases_{name}_baseline"] = [c.to_dict() for c in rows]
+    out.update({"fault_right": sum(c.fault == c.condition for c in cases["without"])
+                / len(plan),
+                "baselines_refused": refused, "baseline_clearance_um": BASELINE_CLEARANCE_UM,
+                "clearance_um": list(clearances_um), "combined_draws": combined,
+                "assumed": {"bearing": bearing.name, "rpm": Operating.rpm,
+                            "load_n": Operating.load_n, "noise_rms": GRID_NOISE_RMS,
+                            "defect_width_mm": Operating.defect_width_mm},
+                "records": len(plan) + len(bases), "simulate_s": simulated_s,
+                "wall_s": time.perf_counter() - t0, "load_average_1min": os.getloadavg()[0]})
+    return out
+
+
+def _mismatch_groups(cases: Sequence[MismatchCase]) -> dict[str, dict[str, object]]:
+    """:func:`mismatch_summary` over all cases and per group (and the gain within 10 %, and the
+    assumed rig per condition)."""
+    groups: dict[str, list[MismatchCase]] = {"all": list(cases)}
     for case in cases:
         groups.setdefault(case.group, []).append(case)
         gain = dict(case.truth)["sensor_gain"]
@@ -348,19 +414,7 @@ def run_mismatch(bearing: Bearing, calibrator: Calibrator,
     for condition in MISMATCH_CONDITIONS:
         groups[f"self_consistent_{condition}"] = [
             c for c in groups["self_consistent"] if c.condition == condition]
-    return {"groups": {name: mismatch_summary(rows) for name, rows in groups.items()},
-            "fault_right": sum(c.fault == c.condition for c in cases) / len(cases),
-            "cases": [{"condition": c.condition, "clearance_um": c.clearance_um,
-                       "group": c.group, "truth": dict(c.truth), "fault": c.fault,
-                       "estimate_um": _finite(c.estimate_um), "low_um": _finite(c.low_um),
-                       "high_um": _finite(c.high_um), "model_fit": _finite(c.model_fit),
-                       "width_mm": _finite(c.width_mm)} for c in cases],
-            "clearance_um": list(clearances_um), "combined_draws": combined,
-            "assumed": {"bearing": bearing.name, "rpm": Operating.rpm,
-                        "load_n": Operating.load_n, "noise_rms": GRID_NOISE_RMS,
-                        "defect_width_mm": Operating.defect_width_mm},
-            "records": len(cases), "simulate_s": simulated_s,
-            "wall_s": time.perf_counter() - t0, "load_average_1min": os.getloadavg()[0]}
+    return {name: mismatch_summary(rows) for name, rows in groups.items()}
 
 
 def _finite(value: float) -> float | None:
@@ -368,7 +422,8 @@ def _finite(value: float) -> float | None:
 
 
 def mismatch_summary(rows: Sequence[MismatchCase]) -> dict[str, object]:
-    """Honest share, answered share, and MAE and mean interval width of the answered, um."""
+    """Honest share, answered share, and of the answered: MAE and mean interval width, um, the
+    spall width's mean absolute error, mm, and the share of widths within 0.1 mm."""
     answered = [r for r in rows if r.answered]
     out: dict[str, object] = {"cases": len(rows),
                               "honest": sum(r.honest for r in rows) / len(rows),
@@ -376,4 +431,7 @@ def mismatch_summary(rows: Sequence[MismatchCase]) -> dict[str, object]:
     if answered:
         out["mae_um"] = float(np.mean([abs(r.estimate_um - r.clearance_um) for r in answered]))
         out["interval_width_um"] = float(np.mean([r.high_um - r.low_um for r in answered]))
+        width_error = [abs(r.width_mm - r.true_width_mm) for r in answered]
+        out["spall_mae_mm"] = float(np.mean(width_error))
+        out["spall_within_0.1mm"] = float(np.mean([e <= 0.1 + 1e-9 for e in width_error]))
     return out

@@ -29,9 +29,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="run the accuracy grid (speeds x loads x conditions x clearances)")
     p.add_argument("--mismatch", action="store_true",
                    help="run the mismatch grid (issue 11): rigs that differ from the assumed one "
-                        "in sensor gain, damping, housing mass, load and spall width; honest and "
-                        "answered shares, MAE and interval width (270 records; about 1.5 min on "
-                        "a 2-core machine with a cold cache, 20 s with the curves cached)")
+                        "in sensor gain, damping, housing mass, load and spall width, judged "
+                        "without and with a baseline of the same rig; honest and answered "
+                        "shares, MAE, "
+                        "interval width and spall error (270 records and 54 baselines; about 2 "
+                        "min on a 2-core machine with a cold cache, 40 s with the curves cached)")
     p.add_argument("--diagnosis", action="store_true",
                    help="run the fault-call grid: ball/outer/inner, steady 900-1800 rpm and "
                         "run-ups/coast-downs 900 <-> 1800 rpm in 4 s, noise 1 m/s^2")
@@ -76,9 +78,13 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(result))
     elif args.mismatch:
-        for name, row in result["groups"].items():
-            print(f"{name:28s} " + ", ".join(f"{k} {v:.3g}" for k, v in row.items()))
-        print(f"{'fault_right':28s} {result['fault_right']:.3g}")
+        for which in ("without", "with"):
+            print(f"{which} a baseline")
+            for name, row in result[f"groups_{which}_baseline"].items():
+                print(f"  {name:28s} " + ", ".join(f"{k} {v:.3g}" for k, v in row.items()))
+        print(f"{'fault_right':30s} {result['fault_right']:.3g}")
+        for line in result["baselines_refused"]:
+            print(f"baseline refused: {line}")
     else:
         for key, value in result.items():
             print(f"{key:28s} {value:.4g}" if isinstance(value, float) else f"{key:28s} {value}")
