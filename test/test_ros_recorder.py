@@ -128,12 +128,19 @@ def test_sigkill_then_recover_loses_at_most_one_second(stream, tmp_path, ros_nod
 
 def wait_failure(stream, recorder: NodeProcess) -> dict[str, str]:
     """The exit (1) and the ERROR status of a recorder that runs out of room."""
+    def error_statuses() -> list:
+        return [s for s in stream["statuses"]
+                if s.name == "/recorder: recording" and s.level == s.ERROR]
+
     stream["probe"].spin_until(lambda: recorder.proc.poll() is not None, 60,
                                "the recorder to stop")
+    # the status went out before the exit (the recorder lingers for it); the probe may not have
+    # taken it from its queue yet when the process is gone: spin until it has (or fail)
+    stream["probe"].spin_until(lambda: bool(error_statuses()), 10,
+                               "the recorder's ERROR status")
     output = recorder.log_path.read_text()
     assert recorder.stop() == 1, output
-    errors = [s for s in stream["statuses"]
-              if s.name == "/recorder: recording" and s.level == s.ERROR]
+    errors = error_statuses()
     assert len(errors) == 1, output
     assert errors[0].message.startswith("recording stopped: no space left"), errors[0].message
     values = {kv.key: kv.value for kv in errors[0].values}
