@@ -311,7 +311,7 @@ def _cost(r: np.ndarray, inverses: tuple[np.ndarray, np.ndarray],
     """chi2 and deviance of residuals ``r`` (..., k) under precomputed inverses."""
     if gain_free:
         r = r[..., 1:]
-    chi2 = np.einsum("...j,...jk,...k->...", r, inverses[gain_free], r)
+    chi2 = (np.einsum("...jk,...k->...j", inverses[gain_free], r) * r).sum(axis=-1)
     return chi2, chi2 + logdets[gain_free]
 
 

@@ -42,6 +42,7 @@ the hop, and a gap or a change of sample rate restarts the window.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections import deque
 from dataclasses import dataclass, replace
@@ -221,8 +222,13 @@ def welch_power_sum(x: np.ndarray, nperseg: int) -> tuple[np.ndarray, int]:
     return (np.abs(sfft.rfft(seg, axis=1)) ** 2).sum(axis=0), count
 
 
+@functools.lru_cache(maxsize=16)
 def _hann(n: int) -> np.ndarray:
-    return np.hanning(n + 1)[:-1]  # periodic Hann, exact 50 % overlap-add
+    """The periodic Hann window of ``n`` samples (exact 50 % overlap-add), read-only: every
+    window of a stream asks for the same one."""
+    w = np.hanning(n + 1)[:-1]
+    w.flags.writeable = False
+    return w
 
 
 def spectrum_from_power(power_sum: np.ndarray, count: int, nperseg: int,
@@ -538,10 +544,11 @@ def first_pass(ses: Spectrum, freqs: FaultFrequencies, config: DiagnosticsConfig
             if not name.startswith(("fr", "ftf"))]
 
 
-def band_quality(ses: Spectrum, freqs: FaultFrequencies, config: DiagnosticsConfig) -> float:
-    """How far the best fault fundamental stands above its background (the guard's measure)."""
+def band_quality(first: Iterable[Line]) -> float:
+    """How far the best fault fundamental of a :func:`first_pass` stands above its background
+    (the guard's measure)."""
     fundamentals = {name for names in FAULT_FUNDAMENTALS.values() for name in names}
-    return max(ln.ratio for ln in first_pass(ses, freqs, config) if ln.name in fundamentals)
+    return max(ln.ratio for ln in first if ln.name in fundamentals)
 
 
 PROPOSING = ("bpfo", "bpfo2", "bpfi", "bpfi2", "bsf2")
@@ -558,7 +565,8 @@ a near tie (the same peaks found) goes to the better supported proposal, the nom
 
 def fault_lines(ses: Spectrum, freqs: FaultFrequencies,
                 config: DiagnosticsConfig = DiagnosticsConfig(), *,
-                refine: bool = True) -> tuple[dict[str, Line], float]:
+                refine: bool = True, first: Sequence[Line] | None = None
+                ) -> tuple[dict[str, Line], float]:
     """Every line of :func:`line_names` in an envelope spectrum, and the refined speed factor.
 
     The speed factor multiplies the nominal shaft frequency to give the measured one: of the
@@ -568,14 +576,16 @@ def fault_lines(ses: Spectrum, freqs: FaultFrequencies,
     family's harmonic or sideband (on the 6206 at 900 rpm BPFI - 3 fr lies 1.2 % from BSF, on
     the 6205 2 BPFI 0.4 % from 3 BPFO); a family's fundamental with its confirming lines rarely
     can. With ``refine`` False (the speed was measured: a speed channel) it is 1 and the lines
-    are searched within ``fine_tolerance`` of the nominal positions.
+    are searched within ``fine_tolerance`` of the nominal positions. ``first``: the
+    :func:`first_pass` of ``ses``, when the caller made it already.
     """
     search = _search(ses, freqs, config)
     nominal = nominal_lines(freqs)
     candidates = [1.0]
     if refine:  # the first pass only proposes speeds
-        proposing = [ln for ln in first_pass(ses, freqs, config, search)
-                     if ln.name in PROPOSING]
+        if first is None:
+            first = first_pass(ses, freqs, config, search)
+        proposing = [ln for ln in first if ln.name in PROPOSING]
         candidates = speed_candidates(proposing, nominal, config.detect_ratio)
     if all(abs(c - 1.0) > SPEED_AGREEMENT for c in candidates):  # the nominal speed too
         candidates.append(1.0)
@@ -615,14 +625,15 @@ belong to that family: an inner-race spall turns with the shaft (BPFI -/+ k fr; 
 900 rpm BPFI - 3 fr lies 1.2 % from BSF), a ball defect is carried by the cage (2 BSF -/+ k FTF)."""
 
 
-def detection(line: Line, config: DiagnosticsConfig) -> float:
+def detection(line: Line, config: DiagnosticsConfig, depth: float | None = None) -> float:
     """How far a line clears detection, log units: the smaller of ``log(ratio / R_d)`` and
-    ``log(depth / detect_depth)`` (positive: seen). Which of two lines *stands higher* is told
-    by this margin."""
-    margins = [math.log(max(line.ratio, 1e-300) / config.detect_ratio)]
-    if config.detect_depth > 0 and math.isfinite(line.depth):
-        margins.append(math.log(max(line.depth, 1e-300) / config.detect_depth))
-    return min(margins)
+    ``log(depth / detect_depth)`` (positive: seen; ``depth``: instead of the line's own, e.g.
+    :func:`family_depth`). Which of two lines *stands higher* is told by this margin."""
+    depth = line.depth if depth is None else depth
+    margin = math.log(max(line.ratio, 1e-300) / config.detect_ratio)
+    if config.detect_depth > 0 and math.isfinite(depth):
+        margin = min(margin, math.log(max(depth, 1e-300) / config.detect_depth))
+    return margin
 
 
 def family_depth(lines: Mapping[str, Line], name: str) -> float:
@@ -647,7 +658,7 @@ class _Evidence:
         self.lines, self.config = lines, config
         self.fundamentals = {f: tuple(n for n in names if n not in skip)
                              for f, names in FAULT_FUNDAMENTALS.items()}
-        self.margin = {name: detection(replace(line, depth=family_depth(lines, name)), config)
+        self.margin = {name: detection(line, config, family_depth(lines, name))
                        for name, line in lines.items()}
         self.strength = {f: max(self.margin[n] for n in names)
                          for f, names in self.fundamentals.items()}
@@ -981,11 +992,12 @@ def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
             nominal = fault_frequencies(bearing, 60.0 * mean_hz)
         else:
             ses = squared_envelope_spectrum(x, fs_hz, band, x_fft)
-        quality = band_quality(ses, nominal, line_config)
+        first = first_pass(ses, nominal, line_config)
+        quality = band_quality(first)
         if best is None or quality > best[0]:
-            best = (quality, source, band, ses)
-    _, source, band, ses = best
-    lines, speed = fault_lines(ses, nominal, line_config, refine=shaft_hz is None)
+            best = (quality, source, band, ses, first)
+    _, source, band, ses, first = best
+    lines, speed = fault_lines(ses, nominal, line_config, refine=shaft_hz is None, first=first)
     features = indicators(moments, spectrum, config.centroid_band_hz)
     features["shaft_hz_measured"] = speed * nominal.fr_hz
     features["band_low_hz"], features["band_high_hz"] = float(band[0]), float(band[1])
