@@ -279,3 +279,17 @@ def test_the_baseline_parameter_marks_a_window_and_a_bad_one_changes_nothing(rig
     assert "broken.json: not a baseline" in starts["broken"].output()
     for proc in starts.values():
         assert proc.stop() == 0
+
+
+def test_every_update_is_first_sent_by_the_worker_with_its_latency(rig, restart) -> None:
+    """The heartbeat repeats an update only once the worker has published it: the first status
+    of every update carries ``latency_ms`` (the demo skips the backlog after a calibration by
+    it; a repeat sent first, without it, made the demo print 200 stale lines). Over every status
+    this module's monitor sent (the first calibration, a kill, a restart, the baseline)."""
+    first: dict[str, dict[str, str]] = {}
+    for _, level, _, values in rig["seen"].statuses:
+        if level != DiagnosticStatus.STALE:
+            first.setdefault(values["updates"], values)
+    assert len(first) >= 10
+    assert all("latency_ms" in v for v in first.values()), \
+        sorted(n for n, v in first.items() if "latency_ms" not in v)

@@ -327,12 +327,15 @@ class Status:
         values: key/value pairs (text).
         key: what kind of status it is (the level and, when STALE, the reason's kind): a
             publisher sends a status at once when the key changes.
+        update: the update a status of that level repeats (None when STALE): a publisher
+            that publishes every update itself sends no repeat of one it has not published yet.
     """
 
     level: str
     message: str
     values: dict[str, str]
     key: tuple[str, str]
+    update: Update | None = None
 
 
 @dataclass
@@ -775,7 +778,7 @@ class StreamMonitor:
         if last is not None and not silent and now - last_s <= due:
             values = dict(last.values())
             values.update(counters)
-            return Status(last.level, last.message, values, (last.level, ""))
+            return Status(last.level, last.message, values, (last.level, ""), last)
         # an overdue update with no chunk for one and a half chunks: the data stopped
         silent = silent or now - arrived > 1.5 * self._chunk_s
         kind, reason = self._stale_reason(now, arrived, silent)

@@ -157,6 +157,7 @@ class MonitorNode(Node, StoppableNode):
         self._publishing = threading.Lock()  # the worker's publishing against shutdown()
         self._queue: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
         self._sent_key: tuple[str, str] | None = None
+        self._published: Update | None = None  # the last update the worker published
         self._sent_at = -np.inf
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos(50))
         self._indicator_pub = self.create_publisher(Float64MultiArray, "health/indicators",
@@ -263,6 +264,8 @@ class MonitorNode(Node, StoppableNode):
 
     def _heartbeat(self) -> None:
         status = self._core.status()
+        if status.update is not None and status.update is not self._published:
+            return  # the worker publishes it next (with its latency): no repeat before that
         if status.key != self._sent_key or time.monotonic() - self._sent_at >= HEARTBEAT_S:
             self._send(status.level, status.message, status.values, status.key)
 
@@ -300,6 +303,7 @@ class MonitorNode(Node, StoppableNode):
         latency_ms = (time.time_ns() - update.stamp_ns) / 1e6
         values["latency_ms"] = repr(latency_ms)
         self._send(update.level, update.message, values, (update.level, ""))
+        self._published = update  # sent: the heartbeat may repeat it from now on
         numeric = dict(update.numeric_values(), latency_ms=latency_ms)
         names = list(numeric)
         self._indicator_pub.publish(Float64MultiArray(
