@@ -104,10 +104,11 @@ def test_the_plotted_data(changing_log) -> None:
     assert median(after, "clearance_um") > median(before, "clearance_um")
 
 
-@pytest.mark.parametrize("name, words", [("fig.jpg", "the figure is a PNG"),
-                                         ("fig.png", "no such file")])
-def test_bad_arguments_are_one_line(tmp_path, capsys, name, words) -> None:
+@pytest.mark.parametrize("name, extra, words", [
+    ("fig.jpg", [], "the figure is a PNG"), ("fig.png", [], "no such file"),
+    ("fig.png", ["--baseline", "gone.json"], "gone.json: No such file")])
+def test_bad_arguments_are_one_line(tmp_path, capsys, name, extra, words) -> None:
     assert cli.main(["log", "plot", str(tmp_path / "missing.mcap"), "-o",
-                     str(tmp_path / name)]) == 2
+                     str(tmp_path / name), *extra]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("bearing-ros log: error:") and words in err and "\n" not in err

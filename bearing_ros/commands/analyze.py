@@ -33,7 +33,7 @@ from ..limits import ANALYSED_RPM
 from ..physics.model import Operating
 from .common import (add_bearing_arguments, add_calibration_arguments, add_limited_argument,
                      add_structure_argument, bearing_from_args, calibrator_from_args,
-                     rig_from_args)
+                     kept_baseline, rig_from_args)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -170,10 +170,7 @@ def baseline_from(args: argparse.Namespace, options: Options,
         if given:
             raise ValueError(f"{given[0]}: a saved baseline ({args.baseline}) holds its "
                              "clearance")
-        try:
-            return Baseline.load(args.baseline)
-        except OSError as exc:
-            raise ValueError(f"{args.baseline}: {exc.strerror or exc}") from None
+        return kept_baseline(args.baseline)
     if len(given) != 1:
         raise ValueError("--baseline needs its clearance: --baseline-clearance-um or "
                          "--baseline-iso-class (one of them)")

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import fields
+from pathlib import Path
 from typing import Any, Callable
 
-from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
+from ..analysis.calibration import EXACT_RIG, Baseline, CalibrationSettings, Calibrator
 from ..analysis.store import MEMORY_ONLY, default_cache_dir, open_store
 from ..limits import LIMITS, Limit
 from ..physics.bearing import Bearing, get_bearing, load_bearing_file
@@ -119,6 +120,18 @@ def add_calibration_arguments(parser: argparse.ArgumentParser) -> None:
         help="take the assumed rig as exactly the model (no nuisances, gain known, the stated "
              "spall only): a self-consistency check on the model's own records; on any other "
              "rig a wrong clearance with a tight interval")
+
+
+def kept_baseline(path: Path) -> Baseline:
+    """The baseline a monitor kept in ``path`` (its ``baseline_file``).
+
+    Raises:
+        ValueError: naming the file, for one that cannot be read or is no baseline.
+    """
+    try:
+        return Baseline.load(path)
+    except OSError as exc:
+        raise ValueError(f"{path}: {exc.strerror or exc}") from None
 
 
 def calibrator_from_args(args: argparse.Namespace) -> Calibrator:

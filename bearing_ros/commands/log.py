@@ -24,7 +24,7 @@ from ..analysis.offline import LogAnalysis, Options, analyze_log
 from ..io.mcap import COMPRESSIONS, ChunkPolicy
 from ..io.mcap.inspect import LogSummary, summarize_log
 from ..io.mcap.recover import Recovery, recover
-from .common import add_calibration_arguments, calibrator_from_args
+from .common import add_calibration_arguments, calibrator_from_args, kept_baseline
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -70,6 +70,9 @@ def add_plot(verbs: argparse._SubParsersAction) -> None:
     p.add_argument("log", type=Path, help="bag folder or .mcap file")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="PNG",
                    help="the figure to write")
+    p.add_argument("--baseline", type=Path, metavar="KEPT.json",
+                   help="a baseline the monitor kept (its baseline_file; the demo keeps its own "
+                        "beside the recording): every window estimated relative to it")
     add_calibration_arguments(p)
     p.set_defaults(func=run_plot)
 
@@ -210,7 +213,8 @@ def plot_title(log: LogAnalysis, path: Path) -> str:
 def run_plot(args: argparse.Namespace) -> int:
     if args.output.suffix.lower() != ".png":
         raise ValueError(f"-o {args.output}: the figure is a PNG; give NAME.png")
-    log = analyze_log(args.log, Options(), calibrator_from_args(args))
+    baseline = None if args.baseline is None else kept_baseline(args.baseline)
+    log = analyze_log(args.log, Options(), calibrator_from_args(args), baseline=baseline)
     from ..study.log_plot import log_figure  # matplotlib only when drawing
 
     log_figure(args.output, log, plot_title(log, args.log))
