@@ -7,6 +7,7 @@ calibrates the monitor (in the session's private cache), as a user's first run d
 
 from __future__ import annotations
 
+import json
 import re
 import statistics
 
@@ -47,9 +48,12 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
     before = [m for line in lines[header + 1:change] if (m := LINE.fullmatch(line))]
     after = [m for line in lines[change + 1:] if (m := LINE.fullmatch(line))]
     assert before and after, out
+    # the monitor's first window is the rig's baseline at the starting clearance
+    assert f"demo: monitor's baseline: {START_UM:g} um, outer" in out, out
     # the estimate follows the simulator's clearance, once a window lies wholly after the change
     # ('-': no estimate for that window, which the monitor may honestly say now and then); its
-    # interval, marginalised over what the rig may be off in (issue 11), holds the set value
+    # interval, marginalised over what the rig may be off in (issue 11), holds the set value,
+    # and relative to the baseline a fraction of its width without one (0-92 um here)
     medians = []
     for rows, set_um in ((before, START_UM), (after, CHANGED_UM)):
         windows = [m for m in rows if m["set"] == f"{set_um:g}"]
@@ -58,6 +62,7 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
         assert statistics.median(float(m["low"]) for m in held) <= set_um \
             <= statistics.median(float(m["high"]) for m in held), (set_um, out)
         medians.append(statistics.median(float(m["est"]) for m in held))
+        assert statistics.median(float(m["high"]) - float(m["low"]) for m in held) < 25.0, out
         assert {m["fault"] for m in rows} == {"outer"}, out
     assert medians[1] > medians[0], out
     summary = re.search(r"^demo: log (\S+): (\d+) vibration chunks \((\S+) s, (\d+) gaps\), "
@@ -87,3 +92,14 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
                                                       chunks[0].sequence + len(chunks)))
     assert all(b.first_sample == a.first_sample + a.n for a, b in zip(chunks, chunks[1:]))
     assert [m.operating["clearance_um"] for m in metas] == [START_UM, CHANGED_UM]
+
+    # the baseline the monitor kept beside the log judges the replay as it judged live
+    kept = tmp_path / "demo_baseline.json"
+    assert f"--baseline {kept}" in out and kept.exists(), out
+    replay = run_cli("analyze", str(log), "--baseline", str(kept), "--json", timeout=300,
+                     cwd=tmp_path)
+    assert replay.returncode == 0, replay.stderr
+    last = json.loads(replay.stdout)
+    assert last["baseline"].startswith(f"{START_UM:g} um, outer"), last["baseline"]
+    assert last["clearance_um_low"] <= CHANGED_UM <= last["clearance_um_high"], last
+    assert last["clearance_um_high"] - last["clearance_um_low"] < 25.0, last

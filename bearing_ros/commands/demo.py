@@ -9,6 +9,12 @@ estimate visibly follows, then stops the three with SIGINT and leaves the record
 bag folder of MCAP files, or one ``.mcap`` file with ``-o NAME.mcap``; in the working directory
 unless ``-o`` says otherwise), with the commands that look at, replay and plot it.
 
+The monitor takes its first window as the rig's baseline at the starting clearance (its
+``baseline`` parameter: a new bearing whose clearance was measured when it was fitted), so the
+estimate after the change is relative to it, and keeps it beside the recording
+(:func:`baseline_path`, its ``baseline_file``) for the replay and the plot; ``--no-baseline``
+shows the estimate without one.
+
 The updates the monitor works off right after its first calibration (chunks queued meanwhile)
 are skipped with one line (:class:`Backlog`). Ctrl-C or SIGTERM stops the nodes the same way and
 still prints the summary, then exits 130 / 143.
@@ -53,11 +59,21 @@ def register(sub: argparse._SubParsersAction) -> None:
                          help_text="seconds of health updates before the change")
     add_limited_argument(p, "duration_s", 15.0, option="--after-s",
                          help_text="seconds of health updates after the change")
+    p.add_argument("--no-baseline", dest="baseline", action="store_false",
+                   help="no baseline: by default the monitor takes its first window as the rig's "
+                        "baseline at the starting clearance (as if measured when the bearing was "
+                        "fitted) and estimates relative to it")
     add_limited_argument(p, "noise_rms", 1.0, help_text="sensor noise, RMS")
     add_limited_argument(p, "seed", 1, help_text="noise seed (-1: fresh entropy)")
     p.add_argument("-o", "--output", help="bag folder to record (default bearing_demo_<time> in "
                                           "the working directory), or a single file NAME.mcap")
     p.set_defaults(func=run)
+
+
+def baseline_path(output: Path) -> Path:
+    """Where the demo's monitor keeps its baseline: ``NAME_baseline.json`` beside the recording
+    ``NAME`` (a bag folder) or ``NAME.mcap``."""
+    return output.with_name(f"{output.stem}_baseline.json")
 
 
 def _start(node: str, *ros_args: str) -> subprocess.Popen:
@@ -196,8 +212,10 @@ def _line(elapsed: float, set_um: str, v: dict[str, str]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     output = Path(args.output or time.strftime("bearing_demo_%Y_%m_%d-%H_%M_%S")).resolve()
-    if output.exists():
-        raise ValueError(f"{output} exists; give another --output")
+    kept = baseline_path(output) if args.baseline else None
+    for path in (output, kept):
+        if path is not None and path.exists():
+            raise ValueError(f"{path} exists; give another --output")
     for note in loopback_env():
         print(f"demo: {note}")
     print(f"demo: ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
@@ -246,12 +264,17 @@ def run(args: argparse.Namespace) -> int:
             "simulator", "-p", f"condition:={args.condition}",
             "-p", f"clearance_um:={float(args.clearance_um)}",
             "-p", f"noise_rms:={float(args.noise_rms)}", "-p", f"seed:={args.seed}")
-        children["monitor"] = _start("monitor")
+        children["monitor"] = _start("monitor", *(
+            ("-p", f"baseline:={float(args.clearance_um)}", "-p", f"baseline_file:={kept}")
+            if kept else ()))
+        if args.baseline:
+            print(f"demo: the monitor takes its first window as the baseline at "
+                  f"{args.clearance_um:g} um (--no-baseline: without one)")
         children["recorder"] = _start("recorder", "-p", f"output:={output}",
                                       "-p", f"topics:=[{', '.join(recorded_topics())}]")
 
         start = time.monotonic()
-        shown, changed_at, first_at = 0, None, None
+        shown, changed_at, first_at, baseline = 0, None, None, ""
         waiting = WaitingLines()
         backlog = Backlog()
         print(f"{'t_s':>6} {'set_um':>7} {'est_um':>9}  {'interval_um':<16}"
@@ -270,6 +293,9 @@ def run(args: argparse.Namespace) -> int:
             if not updates and now - start > STARTUP_TIMEOUT_S:
                 raise ValueError(f"no health update within {STARTUP_TIMEOUT_S:g} s")
             for stamp, values in updates[shown:]:
+                if values.get("baseline", "") != baseline:  # set (or refused: the monitor says)
+                    baseline = values.get("baseline", "")
+                    print(f"demo: monitor's baseline: {baseline or 'none'}", flush=True)
                 show, note = backlog.take(now, values)
                 if note:
                     print(note)
@@ -294,14 +320,15 @@ def run(args: argparse.Namespace) -> int:
     finally:
         _stop(children)
         rclpy.try_shutdown()
-    _summary(output, len(updates), interrupted is not None)
+    _summary(output, len(updates), interrupted is not None, kept)
     if interrupted is not None:
         raise interrupted  # bearing-ros prints "interrupted" and exits 130 (143 on SIGTERM)
     return 0
 
 
-def _summary(output: Path, updates: int, interrupted: bool) -> None:
-    """What the recorder left and the commands that replay and plot it."""
+def _summary(output: Path, updates: int, interrupted: bool, kept: Path | None) -> None:
+    """What the recorder left and the commands that replay and plot it (against the baseline
+    the monitor kept in ``kept``, when it did)."""
     from ..io.mcap import iter_vibration
 
     if not output.exists():
@@ -316,5 +343,10 @@ def _summary(output: Path, updates: int, interrupted: bool) -> None:
     print(f"demo: log {output}: {len(chunks)} vibration chunks ({seconds:.1f} s, "
           f"{gaps} gaps), {updates} health updates")
     print(f"demo: look at it: bearing-ros log info {output}")
+    against = kept is not None and kept.exists()
     print(f"demo: replay it:  bearing-ros run player --ros-args -p file:={output}")
-    print(f"demo: plot it:    bearing-ros log plot {output} -o {output.with_suffix('.png')}")
+    print(f"demo: plot it:    bearing-ros log plot {output} -o {output.with_suffix('.png')}"
+          + (f" --baseline {kept}" if against else ""))
+    if against:
+        print(f"demo: the monitor's baseline is kept in {kept} (a monitor replaying the log "
+              f"takes it with -p baseline_file:={kept})")
