@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import ast
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -47,6 +49,19 @@ def test_simulator_defaults_come_from_the_model() -> None:
         assert specs[name].default == getattr(Operating(), name)
         assert specs[name].limit is limit
     assert specs["condition"].choices == ("normal", "outer", "inner", "ball")
+
+
+def test_the_recorder_and_the_player_do_not_load_the_integrator() -> None:
+    """They simulate nothing: numba (63 MiB a process) stays out of them; the simulator loads
+    it (so the check can fail)."""
+    def loads_numba(*modules: str) -> bool:
+        code = "import sys, " + ", ".join(modules) + "; print('numba' in sys.modules)"
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True)
+        return done.stdout.strip() == "True"
+
+    assert not loads_numba("bearing_ros.nodes.recorder", "bearing_ros.nodes.player")
+    assert loads_numba("bearing_ros.nodes.simulator")
 
 
 def test_nodes_start_from_the_params_files() -> None:

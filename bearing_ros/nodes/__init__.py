@@ -2,7 +2,9 @@
 
 ``simulator``, ``monitor``, ``recorder`` and ``player``, each a node class plus ``main(args=None)``
 for ``ros2 run bearing_ros <name>`` or ``bearing-ros run <name>``; :mod:`.common` holds what they
-share. Nodes import the cores and :mod:`.common`, never each other. This module itself holds
+share, :mod:`.stream_specs` the parameters whose defaults are the integrator's (apart, so that the
+recorder and the player do not load numba). Nodes import the cores, :mod:`.common` and
+:mod:`.stream_specs`, never each other. This module itself holds
 only what the command line needs without loading ROS: the node names, the loopback
 environment and :func:`init_client` (which loads ROS when called).
 """

@@ -20,7 +20,6 @@ from ..config import load_yaml
 from ..errors import EXIT_ERROR, expected, one_line
 from ..limits import LIMITS, Limit
 from ..physics.bearing import Bearing, bearing_file_entries, get_bearing, load_bearing_file
-from ..physics.integrator import StreamingSimulator
 from ..physics.model import Operating, make_model
 
 
@@ -168,17 +167,12 @@ class ParamSpec:
                 + f"): {self.description}")
 
 
-SIMULATOR_DEFAULTS = inspect.signature(StreamingSimulator).parameters
-"""The integrator's own defaults (sample rate, noise, slip), which the node parameters take."""
-
-
 def operating_spec(name: str) -> ParamSpec:
     """The parameter of an :class:`~bearing_ros.physics.model.Operating` field: its default
     from the model, its range and description from the shared table."""
     return ParamSpec.limited(name, float(getattr(Operating(), name)))
 
 
-FS_SPEC = ParamSpec.limited("fs_hz", float(SIMULATOR_DEFAULTS["fs_hz"].default))
 BEARING_SPEC = ParamSpec("bearing", inspect.signature(make_model).parameters["bearing"].default,
                          "bearing designation from config/bearings.yaml")
 BEARING_FILE_SPEC = ParamSpec(
@@ -187,8 +181,8 @@ BEARING_FILE_SPEC = ParamSpec(
 STRUCTURE_FILE_SPEC = ParamSpec(
     "structure_file", "", "YAML structure file of the rig (keys: the fields of "
     "physics.model.Structure and sensor_gain); '': the paper's rig, gain 1")
-NOISE_SPEC = ParamSpec.limited("noise_rms", float(SIMULATOR_DEFAULTS["noise_rms"].default))
-"""The stream's parameters that simulator and monitor share (default, range, description)."""
+"""The parameters that simulator and monitor share (default, range, description); those whose
+defaults are the integrator's are in :mod:`.stream_specs`."""
 
 
 def bearing_of(values: dict[str, Any]) -> Bearing:

@@ -76,10 +76,11 @@ from ..io.stream import (CHANNELS, META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH,
 from ..limits import LIMITS
 from ..physics.model import Operating
 from ..physics.rig import load_rig_file
-from .common import (BEARING_FILE_SPEC, BEARING_SPEC, FS_SPEC, HEALTH_LEVEL_TOPIC, HEALTH_SCALARS,
-                     NOISE_SPEC, STRUCTURE_FILE_SPEC, ParamSpec, StoppableNode, bearing_of,
-                     check_changes, declare, health_topic, latched_qos, multiarray_layout,
-                     operating_spec, reliable_qos, run)
+from .common import (BEARING_FILE_SPEC, BEARING_SPEC, HEALTH_LEVEL_TOPIC, HEALTH_SCALARS,
+                     STRUCTURE_FILE_SPEC, ParamSpec, StoppableNode, bearing_of, check_changes,
+                     declare, health_topic, latched_qos, multiarray_layout, operating_spec,
+                     reliable_qos, run)
+from .stream_specs import FS_SPEC, NOISE_SPEC
 
 HEARTBEAT_S = 1.0
 """Longest time between two statuses, s."""

@@ -62,10 +62,10 @@ from ..physics.integrator import StreamingSimulator
 from ..physics.model import (CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS, OPERATING_LIMITS,
                              Operating, make_model, static_equilibrium)
 from ..physics.rig import Rig, load_rig_file, noise_generator, sensor_output
-from .common import (BEARING_FILE_SPEC, BEARING_SPEC, FS_SPEC, NOISE_SPEC, SET_CLEARANCE_TOPIC,
-                     SIMULATOR_DEFAULTS, STRUCTURE_FILE_SPEC, ParamSpec, StoppableNode,
-                     bearing_of, check_changes, declare, latched_qos, multiarray_layout,
-                     operating_spec, reliable_qos, run)
+from .common import (BEARING_FILE_SPEC, BEARING_SPEC, SET_CLEARANCE_TOPIC, STRUCTURE_FILE_SPEC,
+                     ParamSpec, StoppableNode, bearing_of, check_changes, declare, latched_qos,
+                     multiarray_layout, operating_spec, reliable_qos, run)
+from .stream_specs import FS_SPEC, NOISE_SPEC, SIMULATOR_DEFAULTS
 
 _OPERATING = Operating()
 STREAM_DEFAULTS = {"chunk_s": 0.1, "seed": -1, "realtime": True}
