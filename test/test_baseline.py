@@ -179,12 +179,13 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
     assert monitor.baseline is None
 
 
-def test_analyze_takes_a_baseline_for_a_record_and_for_a_log(tmp_path, capsys,
-                                                             monkeypatch) -> None:
+def test_analyze_takes_a_baseline_record_or_log_for_a_record_and_a_log(tmp_path, capsys,
+                                                                   monkeypatch) -> None:
     """``bearing-ros analyze FILE --baseline BASE --baseline-clearance-um C`` (or an ISO class),
     in-process with the small calibration: a record and a log of the worn rig, each estimated
-    relative to the rig's baseline record; a missing clearance, a clearance without a baseline
-    and a log as the baseline are one-line errors."""
+    relative to the rig's baseline record, and to a log of it (its first window, as a live
+    monitor marks it); a missing clearance, a clearance without a baseline, a baseline the model
+    refuses and broken files are one-line errors."""
     import json
 
     from bearing_ros import cli
@@ -195,6 +196,10 @@ def test_analyze_takes_a_baseline_for_a_record_and_for_a_log(tmp_path, capsys,
     monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
     base, rec, log = tmp_path / "base.npz", tmp_path / "rec.npz", tmp_path / "rec.mcap"
     np.savez(base, accel_m_s2=np.vstack([rig_record("outer", 12.5, 31)] * 2))
+    base_log = tmp_path / "base.mcap"
+    write_log(base_log, stream.StreamMeta.create(FS, B6206, Operating(condition="outer"),
+                                                 noise_rms=NOISE_RMS, stream_id="b"),
+              np.vstack([rig_record("outer", 12.5, 31)] * 2))
     worn = rig_record("outer", 47.5, 32)
     np.savez(rec, accel_m_s2=np.vstack([worn, worn]))
     write_log(log, stream.StreamMeta.create(FS, B6206, Operating(condition="outer"),
@@ -212,6 +217,14 @@ def test_analyze_takes_a_baseline_for_a_record_and_for_a_log(tmp_path, capsys,
     assert cli.main(["analyze", str(rec), *common, "--json", "--baseline", str(base),
                      "--baseline-iso-class", "CN"]) == 0
     assert json.loads(capsys.readouterr().out)["baseline"].startswith("12.5 +/- 4.3 um")
+    for given, described in ((["--baseline-clearance-um", "12.5"], "12.5 um, outer"),
+                             (["--baseline-iso-class", "CN"], "12.5 +/- 4.3 um, outer")):
+        assert cli.main(["analyze", str(rec), *common, "--json", "--baseline", str(base_log),
+                         *given]) == 0
+        data = json.loads(capsys.readouterr().out)
+        assert data["baseline"].startswith(described), data["baseline"]
+        assert data["clearance_um_low"] <= 47.5 <= data["clearance_um_high"] and \
+            data["clearance_um_high"] - data["clearance_um_low"] < 30.0, data
     saved = tmp_path / "kept.json"  # as the monitor keeps it (baseline_file)
     estimator.assess_record(np.vstack([rig_record("outer", 12.5, 31)] * 2)[1], FS, B6206, RPM,
                             LOAD_N, noise_rms=NOISE_RMS, calibrator=small_calibrator(),
@@ -224,7 +237,11 @@ def test_analyze_takes_a_baseline_for_a_record_and_for_a_log(tmp_path, capsys,
     for args, error in (
             (["--baseline", str(base)], "--baseline needs its clearance"),
             (["--baseline-clearance-um", "12.5"], "--baseline-clearance-um needs --baseline"),
-            (["--baseline", str(log), "--baseline-iso-class", "CN"], "a baseline is a record"),
+            (["--baseline", str(base_log), "--baseline-clearance-um", "300"],
+             "base.mcap: baseline refused, the one in force kept: baseline clearance 300 um "
+             "outside the calibrated range"),
+            (["--baseline", str(tmp_path / "none.mcap"), "--baseline-clearance-um", "12.5"],
+             "none.mcap: no such file"),
             (["--baseline", str(base), "--baseline-iso-class", "C7"], "no ISO class 'C7'"),
             (["--baseline", str(saved), "--baseline-clearance-um", "3"], "holds its clearance"),
             (["--baseline", str(tmp_path / "broken.json")], "broken.json: not a baseline"),

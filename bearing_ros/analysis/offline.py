@@ -310,6 +310,9 @@ class LogAnalysis:
         metas: the stream metadata as logged (before the options apply), with its publication
             time, ns (for a simulator the truth: the set clearance over time).
         first_stamp_ns: publication time of the first chunk, ns.
+        baseline: the baseline in force at the end (the one given, or the first judged window
+            taken as one: ``baseline_clearance``; None: none, or the model refused it, which a
+            notice says).
     """
 
     updates: list[Update]
@@ -319,18 +322,26 @@ class LogAnalysis:
     settings: Settings
     metas: list[tuple[int, StreamMeta]]
     first_stamp_ns: int
+    baseline: Baseline | None = None
 
 
 def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                 settings: MonitorSettings | None = None,
-                baseline: Baseline | None = None) -> LogAnalysis:
+                baseline: Baseline | None = None,
+                baseline_clearance: str | None = None) -> LogAnalysis:
     """The monitor's core over a recorded stream (see the module docstring); ``settings``
     default to the monitor node's, with ``options``' channel, band and model choice;
-    ``baseline``: every window estimated relative to it.
+    ``baseline``: every window estimated relative to it; ``baseline_clearance`` (a clearance in
+    um or an ISO class, as the monitor's ``baseline`` parameter takes it): the first judged
+    window is the baseline at that clearance, as a live monitor marks it
+    (:meth:`~bearing_ros.analysis.stream_monitor.StreamMonitor.set_baseline`; an ISO class once
+    the metadata has given the bearing).
 
     Raises:
-        ValueError: naming the file for a bad log, a contradicting option, or too little data.
+        ValueError: naming the file for a bad log, a contradicting option, too little data, or
+            a baseline clearance that is none (or an ISO class with no bearing stated).
     """
+
     from ..io.mcap import decode_float64_multiarray, iter_stream
 
     settings = replace(settings or MonitorSettings(), channel=CHANNELS.index(options.channel),
@@ -344,6 +355,19 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
         * UNITS[resolve(options, no_meta, path).units]
     core = StreamMonitor(settings, calibrator, fallback=fallback)
     core.baseline = baseline
+
+    def mark(text: str | None) -> str | None:
+        """Mark ``text`` as the baseline's clearance once it can be (a number at once, an ISO
+        class once the bearing is known); what is left to mark."""
+        if text is None or (core.facts is None and not _is_number(text)):
+            return text
+        try:
+            core.set_baseline(text)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+        return None
+
+    pending = mark(baseline_clearance)
     updates: list[Update] = []
     metas: list[tuple[int, StreamMeta]] = []
     first_stamp_ns: int | None = None
@@ -358,6 +382,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                 continue
             metas.append((message.publish_time_ns, meta))
             core.meta(_with_options(meta, stated, options, path))
+            pending = mark(pending)
             continue
         if message.kind == "speed":
             try:
@@ -385,6 +410,9 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
         while sum(t.size for t in tail) - tail[0].size >= _window(core):
             tail.popleft()  # keep the last window's samples, for the plot
     updates += core.flush()
+    if pending is not None:
+        raise ValueError(f"{path}: baseline {pending!r}: an ISO class needs the bearing, and the "
+                         "log states none (no metadata; give --bearing with --fs and --rpm)")
     if core.counters["chunks"] == 0:
         raise ValueError(f"{path}: no vibration chunks in the log")
     if not updates:
@@ -395,7 +423,16 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                     f.defect_depth_mm, settings.channel, settings.config)
     x = np.concatenate(list(tail))[-_window(core):]
     return LogAnalysis(updates, dict(core.counters), list(core.notices), x, last, metas,
-                       first_stamp_ns if first_stamp_ns is not None else updates[0].stamp_ns)
+                       first_stamp_ns if first_stamp_ns is not None else updates[0].stamp_ns,
+                       core.baseline)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _window(core: StreamMonitor) -> int:

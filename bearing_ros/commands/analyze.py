@@ -79,9 +79,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", type=Path, metavar="PNG",
                    help="draw waveform, spectrum and envelope spectrum to this file")
     p.add_argument("--baseline", type=Path, metavar="BASE",
-                   help="a record of the same rig at a known clearance (--baseline-clearance-um "
-                        "or --baseline-iso-class), or a baseline .json the monitor kept "
-                        "(baseline_file): the clearance of FILE is estimated relative to it "
+                   help="a record or log of the same rig at a known clearance "
+                        "(--baseline-clearance-um or --baseline-iso-class; of a log, its first "
+                        "window, as a live monitor marks it), or a baseline .json the monitor "
+                        "kept (baseline_file): the clearance of FILE is estimated relative to it "
                         "(the rig's gain and transfer taken from it)")
     add_limited_argument(p, "clearance_um", option="--baseline-clearance-um",
                          help_text="the baseline's clearance, measured")
@@ -157,8 +158,8 @@ def baseline_from(args: argparse.Namespace, options: Options,
 
     Raises:
         ValueError: for a clearance without a baseline or the other way round, both clearance
-            options, a clearance with a saved baseline, a log as the baseline, an unreadable or
-            broken file, or a baseline the model refuses (one line).
+            options, a clearance with a saved baseline, an unreadable or broken file, or a
+            baseline the model refuses (one line).
     """
     given = [o for o, v in (("--baseline-clearance-um", args.baseline_clearance_um),
                             ("--baseline-iso-class", args.baseline_iso_class)) if v is not None]
@@ -174,11 +175,17 @@ def baseline_from(args: argparse.Namespace, options: Options,
     if len(given) != 1:
         raise ValueError("--baseline needs its clearance: --baseline-clearance-um or "
                          "--baseline-iso-class (one of them)")
-    if is_log(args.baseline):
-        raise ValueError(f"{args.baseline}: a baseline is a record file ("
-                         + ", ".join(SUFFIXES) + "), not a log")
     clearance = args.baseline_iso_class if args.baseline_clearance_um is None \
         else repr(args.baseline_clearance_um)  # an ISO class of the baseline file's bearing
+    if is_log(args.baseline):  # its first judged window, as a live monitor marks it
+        if not args.baseline.exists():
+            raise ValueError(f"{args.baseline}: no such file")
+        log = analyze_log(args.baseline, options, calibrator, baseline_clearance=clearance)
+        if log.baseline is None:
+            refused = [n for n in log.notices if n.startswith("baseline refused")]
+            raise ValueError(f"{args.baseline}: "
+                             + (refused[-1] if refused else "no window taken as the baseline"))
+        return log.baseline
     try:
         report = analyze_file(args.baseline, options, calibrator,
                               baseline_clearance=clearance)[3]
