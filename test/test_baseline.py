@@ -142,6 +142,7 @@ def test_the_monitor_marks_the_next_window_and_keeps_the_old_baseline_on_refusal
     worn = rig_record("outer", 47.5, 32, duration_s=2.0)  # later: a stream of its own
     refused = monitor.push(worn[:int(FS)], first_sample=int(100 * FS))
     assert any(r.startswith("baseline refused") for r in refused[0].reasons)
+    assert monitor.refused and monitor.refused[-1].startswith("baseline refused")
     assert monitor.baseline is kept
     later = monitor.push(worn[int(FS):], first_sample=int(101 * FS))
     assert later and all(r.baseline is None for r in later)  # only the marked window carries it
@@ -155,7 +156,7 @@ def test_the_monitor_marks_the_next_window_and_keeps_the_old_baseline_on_refusal
 
 def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update() -> None:
     """``StreamMonitor.set_baseline`` as the node calls it: a class with no bearing known yet (no
-    metadata, no fallback) is refused; a number marks the first judged window, the notice says
+    metadata, no fallback) is refused; a number marks the first judged window, the change says
     so, later updates name the baseline; ``""`` drops it."""
     from bearing_ros.analysis.stream_monitor import MonitorSettings, StreamFacts, StreamMonitor
     from bearing_ros.io.stream import Chunk
@@ -174,7 +175,8 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
     assert len(updates) == 2
     assert updates[0].report.baseline is not None and updates[1].report.baseline is None
     assert all(u.baseline.startswith("12.5 um, outer") for u in updates)
-    assert any(line.startswith("baseline set (measured)") for line in monitor.notices)
+    assert any(line.startswith("baseline set (measured)") for line in monitor.changes)
+    assert not monitor.notices  # a baseline set is no trouble
     monitor.set_baseline("")
     assert monitor.baseline is None
 

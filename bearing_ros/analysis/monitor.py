@@ -44,7 +44,9 @@ class RollingMonitor:
         baseline: the window later ones are estimated relative to
             (:func:`~bearing_ros.analysis.estimator.fit_baseline`; None: none), set by
             :meth:`mark_baseline` or directly.
-        news: one line per baseline set or refused, for the caller to log and clear.
+        news: one line per baseline set, for the caller to log (as information) and clear.
+        refused: one line per baseline the model refused, for the caller to log (as a warning)
+            and clear.
     """
 
     def __init__(self, fs_hz: float, bearing: Bearing | str, rpm: float,
@@ -65,6 +67,7 @@ class RollingMonitor:
                                      structure, config=self.analyzer.config)
         self.baseline: Baseline | None = None
         self.news: list[str] = []
+        self.refused: list[str] = []
         self._mark: tuple[float, float, str] | None = None
 
     def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
@@ -139,8 +142,9 @@ class RollingMonitor:
                                          self.calibrator, clearance_um, clearance_sd_um)
         except ValueError as exc:
             line = f"baseline refused, the one in force kept: {exc}"
+            self.refused.append(line)
         else:
             line = f"baseline set ({source or 'stated'}): {self.baseline.describe()}"
             report = replace(report, baseline=self.baseline)
-        self.news.append(line)
+            self.news.append(line)
         return replace(report, reasons=(*report.reasons, line))

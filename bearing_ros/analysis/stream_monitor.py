@@ -376,6 +376,9 @@ class StreamMonitor:
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.notices: list[str] = []
         """One line per kind of trouble, the first time it happens (the caller logs them)."""
+        self.changes: list[str] = []
+        """One line per change asked for and made (a baseline set), for the caller to log as
+        information and clear."""
         self._noted: set[str] = set()
         self._filter = HealthFilter(settings.hysteresis_updates)
         self._pending: list[_Pending] = []
@@ -412,7 +415,7 @@ class StreamMonitor:
                       source: str = "") -> None:
         """Take the next judged window as the baseline
         (:meth:`~bearing_ros.analysis.monitor.RollingMonitor.mark_baseline`); what came of it
-        is a notice and a reason of that window's report.
+        is a change (set) or a notice (refused), and a reason of that window's report.
 
         Raises:
             ValueError: for a clearance that is not a finite non-negative number.
@@ -700,7 +703,9 @@ class StreamMonitor:
         speed = self._speed_of(c)
         reports = self._monitor.push(x[skip:], first_sample=c.first_sample + skip,
                                      shaft_hz=None if speed is None else speed[skip:])
-        self.notices += self._monitor.news
+        self.notices += self._monitor.refused
+        self.changes += self._monitor.news
+        self._monitor.refused.clear()
         self._monitor.news.clear()
         out = []
         for report in reports:

@@ -291,7 +291,10 @@ class MonitorNode(Node, StoppableNode):
             return
         for line in self._core.notices:
             self.get_logger().warning(line)
+        for line in self._core.changes:
+            self.get_logger().info(line)
         self._core.notices.clear()
+        self._core.changes.clear()
         self._keep_baseline()
         with self._publishing:
             if self._stop.is_set():  # shut down while this ran: the publishers may be gone
