@@ -357,9 +357,9 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
     core.baseline = baseline
 
     def mark(text: str | None) -> str | None:
-        """Mark ``text`` as the baseline's clearance once it can be (a number at once, an ISO
-        class once the bearing is known); what is left to mark."""
-        if text is None or (core.facts is None and not _is_number(text)):
+        """Mark ``text`` as the baseline's clearance once the stream's facts are known (before
+        that no window is judged, and an ISO class has no bearing); what is left to mark."""
+        if text is None or core.facts is None:
             return text
         try:
             core.set_baseline(text)
@@ -411,8 +411,8 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
             tail.popleft()  # keep the last window's samples, for the plot
     updates += core.flush()
     if pending is not None:
-        raise ValueError(f"{path}: baseline {pending!r}: an ISO class needs the bearing, and the "
-                         "log states none (no metadata; give --bearing with --fs and --rpm)")
+        raise ValueError(f"{path}: baseline {pending!r}: the log states no bearing (no "
+                         "metadata; give --bearing with --fs and --rpm)")
     if core.counters["chunks"] == 0:
         raise ValueError(f"{path}: no vibration chunks in the log")
     if not updates:
@@ -426,13 +426,6 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                        first_stamp_ns if first_stamp_ns is not None else updates[0].stamp_ns,
                        core.baseline)
 
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def _window(core: StreamMonitor) -> int:

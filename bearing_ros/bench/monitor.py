@@ -38,6 +38,7 @@ from ..physics.model import Operating, Structure, make_model
 from ..physics.rig import noise_generator, sensor_output
 
 if TYPE_CHECKING:
+    from ..analysis.calibration import Baseline
     from ..analysis.estimator import HealthReport
 
 GRID_RPM = (1500.0, 1800.0)
@@ -353,34 +354,37 @@ def run_mismatch(bearing: Bearing, calibrator: Calibrator,
 
     t0 = time.perf_counter()
     truths = mismatch_truths(combined)
-    plan = [(c, k, g, t) for c in MISMATCH_CONDITIONS for k in clearances_um for g, t in truths]
-    bases = [(c, BASELINE_CLEARANCE_UM, g, t) for c in MISMATCH_CONDITIONS for g, t in truths]
-    # each case's baseline: the record of its condition and truth (truths[n] is bases[.. + n])
-    base_of = [MISMATCH_CONDITIONS.index(c) * len(truths) + n
-               for c in MISMATCH_CONDITIONS for _ in clearances_um for n in range(len(truths))]
-    models = [_truth_model(bearing, c, k, t) for c, k, _, t in plan + bases]
+    # (condition, clearance, index of the truth): the cases, then one baseline per condition and
+    # truth, the case's baseline the one with its condition and truth
+    plan = [(c, k, n) for c in MISMATCH_CONDITIONS for k in clearances_um
+            for n in range(len(truths))]
+    bases = [(c, BASELINE_CLEARANCE_UM, n) for c in MISMATCH_CONDITIONS
+             for n in range(len(truths))]
+    models = [_truth_model(bearing, c, k, truths[n][1]) for c, k, n in plan + bases]
     settle = int(round(GRID_SETTLE_S * BENCH_FS_HZ))
     clean = simulate_batch(models, GRID_DURATION_S + settle / BENCH_FS_HZ, BENCH_FS_HZ,
                            seed=MISMATCH_SEED)[:, 1, settle:]
     rng = noise_generator(MISMATCH_SEED)
-    records = [sensor_output(a, t["sensor_gain"], GRID_NOISE_RMS, rng)
-               for a, (_, _, _, t) in zip(clean, plan + bases)]
+    records = [sensor_output(a, truths[n][1]["sensor_gain"], GRID_NOISE_RMS, rng)
+               for a, (_, _, n) in zip(clean, plan + bases)]
     simulated_s = time.perf_counter() - t0
 
     def judge(x: np.ndarray, **kwargs):
         return assess_record(x, BENCH_FS_HZ, bearing, Operating.rpm, Operating.load_n,
                              noise_rms=GRID_NOISE_RMS, calibrator=calibrator, **kwargs)[1]
 
-    baselines, refused = [], []
-    for (condition, clearance, group, truth), x in zip(bases, records[len(plan):]):
+    baselines: dict[tuple[str, int], Baseline | None] = {}
+    refused = []
+    for (condition, clearance, n), x in zip(bases, records[len(plan):]):
         try:
-            baselines.append(judge(x, baseline_clearance_um=clearance).baseline)
+            baselines[condition, n] = judge(x, baseline_clearance_um=clearance).baseline
         except ValueError as exc:
-            baselines.append(None)
-            refused.append(f"{condition} {group} {truth}: {exc}")
+            baselines[condition, n] = None
+            refused.append(f"{condition} {truths[n][0]} {truths[n][1]}: {exc}")
     cases: dict[str, list[MismatchCase]] = {"without": [], "with": []}
-    for (condition, clearance, group, truth), x, b in zip(plan, records, base_of):
-        baseline = baselines[b]
+    for (condition, clearance, n), x in zip(plan, records):
+        group, truth = truths[n]
+        baseline = baselines[condition, n]
         cases["without"].append(MismatchCase.judged(condition, clearance, truth, group,
                                                     judge(x)))
         cases["with"].append(MismatchCase.judged(condition, clearance, truth, group,

@@ -153,8 +153,8 @@ def is_log(path: Path) -> bool:
 
 def baseline_from(args: argparse.Namespace, options: Options,
                   calibrator: Calibrator) -> Baseline | None:
-    """The baseline of ``--baseline`` (a record and its clearance, or a saved ``.json``; None
-    without ``--baseline``).
+    """The baseline of ``--baseline`` (a record or a log and its clearance, or a saved
+    ``.json``; None without ``--baseline``).
 
     Raises:
         ValueError: for a clearance without a baseline or the other way round, both clearance
@@ -178,8 +178,6 @@ def baseline_from(args: argparse.Namespace, options: Options,
     clearance = args.baseline_iso_class if args.baseline_clearance_um is None \
         else repr(args.baseline_clearance_um)  # an ISO class of the baseline file's bearing
     if is_log(args.baseline):  # its first judged window, as a live monitor marks it
-        if not args.baseline.exists():
-            raise ValueError(f"{args.baseline}: no such file")
         log = analyze_log(args.baseline, options, calibrator, baseline_clearance=clearance)
         if log.baseline is None:
             refused = [n for n in log.notices if n.startswith("baseline refused")]

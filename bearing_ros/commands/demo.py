@@ -267,7 +267,7 @@ def run(args: argparse.Namespace) -> int:
         children["monitor"] = _start("monitor", *(
             ("-p", f"baseline:={float(args.clearance_um)}", "-p", f"baseline_file:={kept}")
             if kept else ()))
-        if args.baseline:
+        if kept:
             print(f"demo: the monitor takes its first window as the baseline at "
                   f"{args.clearance_um:g} um (--no-baseline: without one)")
         children["recorder"] = _start("recorder", "-p", f"output:={output}",

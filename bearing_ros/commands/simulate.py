@@ -71,15 +71,14 @@ def run(args: argparse.Namespace) -> int:
     seed = None if args.seed is None or args.seed < 0 else args.seed
     options = dict(settle_s=args.settle_s, seed=seed, cage_slip=args.cage_slip,
                    rpm_profile=profile, defect_growth_mm_per_h=args.defect_growth_mm_per_h)
-    noise_rms = args.noise_rms
-    if args.snr_db is not None:
+    noise_rms, clean = args.noise_rms, None
+    if args.snr_db is not None or rig.sensor_gain != 1.0:
         clean = simulate(model, args.duration_s, args.fs, **options)
+    if args.snr_db is not None:
         noise_rms = float(np.sqrt(np.mean(clean**2))) / 10 ** (args.snr_db / 20)
     if rig.sensor_gain == 1.0:
         accel = simulate(model, args.duration_s, args.fs, noise_rms=noise_rms, **options)
     else:  # the gain acts on the acceleration, the noise comes after it
-        clean = clean if args.snr_db is not None else \
-            simulate(model, args.duration_s, args.fs, **options)
         accel = sensor_output(clean, rig.sensor_gain, noise_rms, noise_generator(seed))
     meta = {
         "fs_hz": args.fs,
