@@ -1,6 +1,6 @@
 """Labelled datasets: the spec's checks, the plan, the Dask engine (determinism, resume after a
 kill, failed tasks, directory checks), what the shards hold against independent computations,
-the loader and the README's PyTorch recipe."""
+the loader and the PyTorch recipe of docs/datasets.md."""
 
 from __future__ import annotations
 
@@ -438,10 +438,10 @@ def test_loader(reference: Path) -> None:
 
 
 def test_readme_pytorch_recipe_runs(reference: Path) -> None:
-    """The README's recipe, run against a stand-in for the three names it takes from torch
-    (torch itself is not a dependency): it yields every record once, float32, with labels."""
-    readme = (REPO / "README.md").read_text()
-    code = re.search(r"<!-- pytorch recipe -->\n```python\n(.*?)```", readme, re.S).group(1)
+    """The recipe in docs/datasets.md, run against a stand-in for the three names it takes from
+    torch (torch itself is not a dependency): it yields every record once, float32, with labels."""
+    page = (REPO / "docs" / "datasets.md").read_text()
+    code = re.search(r"<!-- pytorch recipe -->\n```python\n(.*?)```", page, re.S).group(1)
     data = types.ModuleType("torch.utils.data")
     data.IterableDataset = object
     data.get_worker_info = lambda: None
@@ -489,8 +489,9 @@ def test_worker_memory_does_not_grow_with_records() -> None:
 
 
 def test_readme_spec_example_is_valid() -> None:
-    readme = (REPO / "README.md").read_text()
-    text = re.search(r"The spec \(YAML.*?```yaml\n(.*?)```", readme, re.S).group(1)
+    """The spec example of docs/datasets.md parses as a spec."""
+    page = (REPO / "docs" / "datasets.md").read_text()
+    text = re.search(r"The spec \(YAML.*?```yaml\n(.*?)```", page, re.S).group(1)
     spec = parse_spec(yaml.safe_load(text), text)
     assert spec.n_records == 3000 and spec.draws["rpm"].kind == "choice"
     assert spec.draws["housing_stiffness_n_per_m"].values == (1.0e9, 1.4e9)

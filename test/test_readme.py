@@ -4,10 +4,14 @@ from __future__ import annotations
 
 from conftest import REPO
 
+TOP_LINES = 12
+"""The commands are the README's first code block, within its first lines (after the title and
+the three lines on what the package is)."""
+
 
 def readme_commands() -> list[str]:
     lines = (REPO / "README.md").read_text().splitlines()
-    return [line.strip() for line in lines[:8] if line.startswith("    ")]
+    return [line.strip() for line in lines[:TOP_LINES] if line.startswith("    ")]
 
 
 def test_ci_runs_the_readme_test_command() -> None:

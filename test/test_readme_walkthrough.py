@@ -1,7 +1,8 @@
-"""The README followed literally: its concrete command lines, run as written from a checkout
-(issue 15). Each line is looked up verbatim in the README first, so an edit there that breaks a
-command breaks this test. The CWRU example skips, naming the record, where the data is absent.
-The demo, the ROS examples and the benchmarks have tests of their own (test_demo*, test_ros_*)."""
+"""The docs followed literally: their concrete command lines, run as written from a checkout
+(issue 15). Each line is looked up verbatim first in the docs page that holds it (docs/, where
+the README's content moved), so an edit there that breaks a command breaks this test. The CWRU
+example skips, naming the record, where the data is absent. The demo, the ROS examples and the
+benchmarks have tests of their own (test_demo*, test_ros_*)."""
 
 from __future__ import annotations
 
@@ -20,16 +21,18 @@ pytestmark = pytest.mark.slow
 CWRU_EXAMPLE = ("bearing-ros analyze ../shared/data/cwru/cwru_130_OR007at6_0_DE.npy --fs 12000 "
                 "--rpm 1797 --bearing 6205 --units g --json")
 STEPS = (
-    ("bearing-ros info --bearing 6206 --rpm 1500 [--json]", ["--json"], '"bpfo_hz"'),
-    ("bearing-ros info --bearing-file config/bearings.yaml --bearing 6205", [], "bearing 6205"),
-    ("bearing-ros run simulator --help", [], "simulator parameters"),
-    ("bearing-ros sweep --quick -o out/quick", [], "wrote out/quick/summary.json"),
+    ("cli.md", "bearing-ros info --bearing 6206 --rpm 1500 [--json]", ["--json"], '"bpfo_hz"'),
+    ("cli.md", "bearing-ros info --bearing-file config/bearings.yaml --bearing 6205", [],
+     "bearing 6205"),
+    ("cli.md", "bearing-ros run simulator --help", [], "simulator parameters"),
+    ("paper.md", "bearing-ros sweep --quick -o out/quick", [], "wrote out/quick/summary.json"),
 )
-"""(README text, extra arguments for a bracketed option, words the output holds)."""
+"""(docs page, its text, extra arguments for a bracketed option, words the output holds)."""
 
 
-def readme_text() -> str:
-    return " ".join((REPO / "README.md").read_text().split())
+def docs_text(page: str) -> str:
+    """A page of docs/ with its whitespace collapsed (so a command may wrap)."""
+    return " ".join((REPO / "docs" / page).read_text().split())
 
 
 def bearing_ros(line: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -39,10 +42,11 @@ def bearing_ros(line: str, cwd: Path) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=600, env=dict(os.environ))
 
 
-@pytest.mark.parametrize("line, extra, words", STEPS)
-def test_readme_command(line: str, extra: list[str], words: str, tmp_path: Path) -> None:
-    assert line in readme_text(), line
-    checkout = tmp_path / "checkout"  # the README's paths are relative to the checkout
+@pytest.mark.parametrize("page, line, extra, words", STEPS)
+def test_readme_command(page: str, line: str, extra: list[str], words: str,
+                        tmp_path: Path) -> None:
+    assert line in docs_text(page), (page, line)
+    checkout = tmp_path / "checkout"  # the docs' paths are relative to the checkout
     checkout.mkdir()
     (checkout / "config").symlink_to(REPO / "config")
     result = bearing_ros(" ".join([line.replace(" [--json]", ""), *extra]), checkout)
@@ -51,7 +55,7 @@ def test_readme_command(line: str, extra: list[str], words: str, tmp_path: Path)
 
 
 def test_readme_simulate_then_analyze(tmp_path: Path) -> None:
-    text = readme_text()
+    text = docs_text("cli.md")
     assert "bearing-ros simulate --condition outer --clearance-um 20 --load-n 1600 --rpm 1500 " \
            "\\ --duration-s 2 --fs 25600" in text
     simulate = bearing_ros("bearing-ros simulate --condition outer --clearance-um 20 --load-n 1600"
@@ -63,14 +67,14 @@ def test_readme_simulate_then_analyze(tmp_path: Path) -> None:
 
 
 def test_readme_cwru_example() -> None:
-    assert CWRU_EXAMPLE in readme_text()
+    assert CWRU_EXAMPLE in docs_text("monitor.md")
     record = (REPO / "../shared/data/cwru/cwru_130_OR007at6_0_DE.npy").resolve()
     if not record.is_file():
         missing = bearing_ros(CWRU_EXAMPLE, REPO)
         assert missing.returncode == 2 and "cwru_130_OR007at6_0_DE.npy: no such file" in \
             missing.stderr, missing.stderr
-        pytest.skip(f"CWRU record 130 not found at {record} (README: Real data says where to "
-                    "fetch it); analyze said so in one line")
+        pytest.skip(f"CWRU record 130 not found at {record} (docs/monitor.md: Real data says "
+                    "where to fetch it); analyze said so in one line")
     result = bearing_ros(CWRU_EXAMPLE, REPO)
     assert result.returncode == 0, result.stderr
     assert '"fault": "outer"' in result.stdout
