@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from bearing_ros.analysis import calibration as cal
-from bearing_ros.analysis import estimator, store
+from bearing_ros.analysis import estimator
+from bearing_ros.analysis.calibration import store
 from bearing_ros.analysis.diagnostics import feature_names
 from bearing_ros.analysis.monitor import RollingMonitor
 from bearing_ros.physics.bearing import get_bearing
@@ -93,7 +94,8 @@ def test_processes_started_together_calibrate_a_point_once(tmp_path) -> None:
     it."""
     script = (
         "import sys\n"
-        "from bearing_ros.analysis import calibration as cal, store\n"
+        "from bearing_ros.analysis import calibration as cal\n"
+        "from bearing_ros.analysis.calibration import store\n"
         "from bearing_ros.physics.bearing import get_bearing\n"
         "settings = cal.CalibrationSettings(clearances_um=(0.0, 30.0, 60.0), windows=2)\n"
         f"point = cal.OperatingPoint(get_bearing('6206'), {RPM!r}, {LOAD_N!r}, {FS!r}, "

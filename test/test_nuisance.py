@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from bearing_ros.analysis import calibration as cal
-from bearing_ros.analysis import estimator, store
+from bearing_ros.analysis import estimator
+from bearing_ros.analysis.calibration import store
 from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.physics.rig import noise_generator, sensor_output

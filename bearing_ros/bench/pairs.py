@@ -50,7 +50,7 @@ def prewarm() -> None:
     build the same operating point from the stream metadata and their defaults)."""
     from ..analysis.calibration import Calibrator
     from ..analysis.monitor import RollingMonitor
-    from ..analysis.store import open_store
+    from ..analysis.calibration.store import open_store
     from ..io.stream import CHANNELS
 
     d = defaults()

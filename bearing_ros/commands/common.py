@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..analysis.calibration import EXACT_RIG, Baseline, CalibrationSettings, Calibrator
-from ..analysis.store import MEMORY_ONLY, default_cache_dir, open_store
+from ..analysis.calibration.store import MEMORY_ONLY, default_cache_dir, open_store
 from ..limits import LIMITS, Limit
 from ..physics.bearing import Bearing, get_bearing, load_bearing_file
 from ..physics.model import CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS, Operating

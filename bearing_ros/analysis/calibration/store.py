@@ -1,11 +1,12 @@
 """Where calibration curves are kept: in memory (bounded) or on disk, shared between processes.
 
-A store maps a curve's key (:func:`~bearing_ros.analysis.calibration.calibration_key`) to the
-curve. :class:`MemoryStore` keeps the most recently used curves of this process;
-:class:`DiskStore` keeps them as ``<dir>/calibration/<key>.npz`` behind a memory store, with a
-per-key ``flock`` so that processes started together simulate a curve once. Nothing here picks a
-directory on its own: :func:`default_cache_dir` is what the command line and the nodes offer as
-the default of their ``--calibration-cache`` option and ``calibration_cache`` parameter.
+A store maps a curve's key (:func:`~.key.calibration_key`) to the curve (:class:`~.curve.Curve`,
+the one module of the package a store depends on). :class:`MemoryStore` keeps the most recently
+used curves of this process; :class:`DiskStore` keeps them as ``<dir>/calibration/<key>.npz``
+behind a memory store, with a per-key ``flock`` so that processes started together simulate a
+curve once. Nothing here picks a directory on its own: :func:`default_cache_dir` is what the
+command line and the nodes offer as the default of their ``--calibration-cache`` option and
+``calibration_cache`` parameter.
 """
 
 from __future__ import annotations
@@ -16,10 +17,9 @@ import os
 import threading
 from collections import OrderedDict
 from pathlib import Path
-from typing import TYPE_CHECKING, Iterator, Protocol
+from typing import Iterator, Protocol
 
-if TYPE_CHECKING:
-    from .calibration import Curve
+from .curve import Curve
 
 CACHE_ENV = "BEARING_ROS_CACHE"
 """Environment variable naming the default cache directory (empty: no disk cache)."""
@@ -38,7 +38,7 @@ def default_cache_dir() -> Path | None:
 
 
 class CurveStore(Protocol):
-    """What a :class:`~bearing_ros.analysis.calibration.Calibrator` needs of a store."""
+    """What a :class:`~.calibrator.Calibrator` needs of a store."""
 
     def get(self, key: str) -> Curve | None:
         """The curve stored under ``key``, or None."""
@@ -96,8 +96,6 @@ class DiskStore:
         return self.directory / "calibration" / f"{key}.npz"
 
     def get(self, key: str) -> Curve | None:
-        from .calibration import Curve
-
         curve = self.memory.get(key)
         if curve is None and self.path(key).is_file():
             try:

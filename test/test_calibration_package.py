@@ -1,0 +1,155 @@
+"""The calibration package's structure: what its cache key hashes, and how its modules import.
+
+No simulation: the source walk runs on a temporary copy of the package's sources, the import
+graph is read from the source text.
+"""
+
+from __future__ import annotations
+
+import ast
+import shutil
+from pathlib import Path
+
+import pytest
+
+from bearing_ros.analysis.calibration import key
+
+PACKAGE = key.PACKAGE
+CALIBRATION = PACKAGE / "analysis" / "calibration"
+
+
+def unhashed(paths: tuple[str, ...], root: Path) -> str:
+    """:func:`~key.source_hash` without its cache (the tree changes between calls here)."""
+    return key.source_hash.__wrapped__(paths, root)
+
+
+@pytest.fixture
+def sources(tmp_path) -> Path:
+    """A copy of what :data:`~key.CURVE_PATHS` names (byte code left behind), as a package root."""
+    root = tmp_path / "bearing_ros"
+    for name in key.CURVE_PATHS:
+        if (PACKAGE / name).is_dir():
+            shutil.copytree(PACKAGE / name, root / name,
+                            ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            (root / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(PACKAGE / name, root / name)
+    return root
+
+
+def test_source_hash_is_stable_across_calls_and_copies(sources) -> None:
+    first = unhashed(key.CURVE_PATHS, sources)
+    assert unhashed(key.CURVE_PATHS, sources) == first
+    assert key.source_hash() == first  # the copy holds the same files under the same names
+    assert key.source_files(root=sources) == key.source_files()
+    assert "physics/speed.py" in key.source_files()
+
+
+def test_a_file_added_to_physics_changes_the_hash(sources) -> None:
+    before = unhashed(key.CURVE_PATHS, sources)
+    (sources / "physics" / "friction.py").write_text("MU = 0.1\n")
+    assert "physics/friction.py" in key.source_files(root=sources)
+    assert unhashed(key.CURVE_PATHS, sources) != before
+
+
+def test_a_changed_file_changes_the_hash(sources) -> None:
+    before = unhashed(key.CURVE_PATHS, sources)
+    path = sources / "analysis" / "calibration" / "curve.py"
+    path.write_text(path.read_text() + "\n")
+    assert unhashed(key.CURVE_PATHS, sources) != before
+
+
+def test_byte_code_and_numba_caches_do_not_change_the_hash(sources) -> None:
+    before = unhashed(key.CURVE_PATHS, sources)
+    cache = sources / "physics" / "__pycache__"
+    cache.mkdir()
+    for name in ("kernels.integrate-1.py311.nbi", "kernels.integrate-1.py311.1.nbc",
+                 "kernels.cpython-311.pyc", "stray.py"):
+        (cache / name).write_bytes(b"\x00cache")
+    assert unhashed(key.CURVE_PATHS, sources) == before
+
+
+def test_a_missing_source_path_is_an_error(sources) -> None:
+    with pytest.raises(FileNotFoundError, match="analysis/spectra.py"):
+        key.source_files(("physics", "analysis/spectra.py"), sources)
+
+
+# --- the import graph, from the source text ------------------------------------------------------
+
+def module_file(name: str) -> Path | None:
+    """The file of module ``bearing_ros.x.y`` (``x/y.py`` or ``x/y/__init__.py``), if any."""
+    parts = name.split(".")[1:]
+    base = PACKAGE.joinpath(*parts)
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports(path: Path) -> set[str]:
+    """The ``bearing_ros`` modules ``path`` imports anywhere in it (functions included): ``from
+    .x import name`` counts as module ``x``, or ``x.name`` where that is a module."""
+    name = module_name(path)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.startswith("bearing_ros")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                target = f"{base}.{node.module}" if node.module else base
+            else:
+                target = node.module or ""
+            if not target.startswith("bearing_ros"):
+                continue
+            subs = {f"{target}.{a.name}" for a in node.names
+                    if module_file(f"{target}.{a.name}") is not None}
+            out |= subs if subs and len(subs) == len(node.names) else subs | {target}
+    return out
+
+
+def graph() -> dict[str, set[str]]:
+    """Modules reachable from the calibration package and what each imports."""
+    todo = [module_name(p) for p in CALIBRATION.glob("*.py")]
+    out: dict[str, set[str]] = {}
+    while todo:
+        name = todo.pop()
+        if name in out:
+            continue
+        path = module_file(name)
+        assert path is not None, name
+        out[name] = imports(path)
+        todo += out[name]
+    return out
+
+
+def test_curve_paths_hold_every_module_the_package_imports() -> None:
+    hashed = set(key.source_files())
+    needed = {module_file(name).relative_to(PACKAGE).as_posix() for name in graph()}
+    assert "physics/speed.py" in needed  # the integrator's, which the old list left out
+    assert needed - hashed == set()
+
+
+def test_the_package_imports_without_a_cycle_and_the_store_only_the_curve() -> None:
+    edges = graph()
+    state: dict[str, int] = {}  # 1: on the path, 2: done
+
+    def visit(name: str, path: tuple[str, ...]) -> None:
+        state[name] = 1
+        for other in sorted(edges[name]):
+            assert state.get(other) != 1, " -> ".join((*path, name, other))
+            if other not in state:
+                visit(other, (*path, name))
+        state[name] = 2
+
+    for name in sorted(edges):
+        if name not in state:
+            visit(name, ())
+    prefix = "bearing_ros.analysis.calibration."
+    assert {n for n in edges[prefix + "store"] if n.startswith(prefix)} == {prefix + "curve"}
