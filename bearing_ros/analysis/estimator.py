@@ -69,6 +69,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..defaults import WINDOW_S
 from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
 from . import diagnostics as dg
@@ -465,7 +466,7 @@ def baseline_clearance(text: str, bearing: Bearing | None
 
 
 def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: float,
-                  load_n: float = Operating.load_n, *, window_s: float = 1.0,
+                  load_n: float = Operating.load_n, *, window_s: float = WINDOW_S,
                   channel: int = 1, noise_rms: float = 0.0,
                   defect_width_mm: float = Operating.defect_width_mm,
                   defect_depth_mm: float = Operating.defect_depth_mm,

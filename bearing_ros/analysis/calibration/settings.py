@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ...defaults import WINDOW_S
 from ...limits import LIMITS
 from ...physics.bearing import Bearing
 from ...physics.model import Operating, Structure
@@ -55,7 +56,7 @@ class OperatingPoint:
     defect_depth_mm: float = Operating.defect_depth_mm
     noise_rms: float = 0.0
     channel: int = 1
-    window_s: float = 1.0
+    window_s: float = WINDOW_S
     structure: Structure = Structure()
     config: dg.DiagnosticsConfig = dg.DiagnosticsConfig()
 
