@@ -27,7 +27,7 @@ FEATURES = ("rms", "kurtosis", "crest_factor", "entropy", "centroid_hz", "shaft_
 
 
 @pytest.fixture(autouse=True)
-def test_calibration(monkeypatch):
+def use_small_calibrator(monkeypatch):
     monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
 
 

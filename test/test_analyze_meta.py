@@ -21,7 +21,7 @@ from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
 
 from monitor_support import FS, NOISE_RMS, small_calibrator
-from test_analyze import error_of, test_calibration  # noqa: F401 (the small calibration)
+from test_analyze import error_of, use_small_calibrator  # noqa: F401 (the small calibration)
 from test_analyze import run_json as analyze_json
 
 

@@ -28,7 +28,7 @@ HALF_S = 3.0
 
 
 @pytest.fixture(autouse=True)
-def test_calibration(monkeypatch):
+def use_small_calibrator(monkeypatch):
     monkeypatch.setattr(log_command, "calibrator_from_args", lambda args: small_calibrator())
 
 
