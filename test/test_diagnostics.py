@@ -14,7 +14,14 @@ import numpy as np
 import pytest
 from scipy import signal, stats
 
-from bearing_ros.analysis import diagnostics as dg
+from bearing_ros.analysis.decision import decide_fault, fundamental
+from bearing_ros.analysis.diagnostics import analyze, feature_names
+from bearing_ros.analysis.diagnostics_config import DiagnosticsConfig
+from bearing_ros.analysis.indicators import Moments, indicators
+from bearing_ros.analysis.kurtogram import default_resonance_band, kurtogram
+from bearing_ros.analysis.lines import Line, line_names
+from bearing_ros.analysis.rolling import RollingAnalyzer
+from bearing_ros.analysis.spectra import amplitude_spectrum, squared_envelope_spectrum
 from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 
 FS = 12000.0
@@ -50,7 +57,7 @@ def impulse_train(rate_hz: float, *, fs: float = FS, duration_s: float = 2.0,
 def test_amplitude_spectrum_equals_scipy_welch() -> None:
     rng = np.random.default_rng(1)
     x = 0.1 * rng.standard_normal(24000) + 3 * np.sin(2 * np.pi * 1000 * np.arange(24000) / FS)
-    ours = dg.amplitude_spectrum(x, FS, segment_s=0.125)
+    ours = amplitude_spectrum(x, FS, segment_s=0.125)
     f, p = signal.welch(x, FS, window="hann", nperseg=1500, noverlap=750, detrend="constant",
                         scaling="spectrum")
     np.testing.assert_allclose(ours.freqs_hz, f)
@@ -66,7 +73,7 @@ def test_squared_envelope_of_am_signal_matches_analytic_lines() -> None:
     m, fm, fc = 0.5, 50.0, 3000.0
     t = np.arange(int(2 * FS)) / FS
     x = (1 + m * np.cos(2 * np.pi * fm * t)) * np.cos(2 * np.pi * fc * t)
-    ses = dg.squared_envelope_spectrum(x, FS, (fc - 400, fc + 400))
+    ses = squared_envelope_spectrum(x, FS, (fc - 400, fc + 400))
     at = lambda f: ses.amplitude[int(round(f / ses.resolution_hz))]  # noqa: E731
     assert ses.resolution_hz == pytest.approx(FS / t.size)
     assert at(fm) == pytest.approx(2 * m, rel=1e-3)
@@ -77,16 +84,16 @@ def test_squared_envelope_of_am_signal_matches_analytic_lines() -> None:
 def test_kurtogram_finds_the_impulsive_band_and_zero_for_noise() -> None:
     rng = np.random.default_rng(2)
     noise = rng.standard_normal(2 ** 16)
-    gaussian = dg.kurtogram(noise, FS, level=5)
+    gaussian = kurtogram(noise, FS, level=5)
     assert max(np.abs(row).max() for row in gaussian.kurtosis) < 0.3
     x = impulse_train(107.0, resonance_hz=3800.0, decay_s=5e-4, noise=0.3, duration_s=4.0)
-    low, high = dg.kurtogram(x, FS, level=5).best(min_width_hz=300)
+    low, high = kurtogram(x, FS, level=5).best(min_width_hz=300)
     assert low < 3800.0 < high
 
 
 def test_default_resonance_band_scales_with_the_rate() -> None:
-    assert dg.default_resonance_band(12000.0) == pytest.approx((2000.0, 4800.0))
-    assert dg.default_resonance_band(25600.0)[1] < 12800.0
+    assert default_resonance_band(12000.0) == pytest.approx((2000.0, 4800.0))
+    assert default_resonance_band(25600.0)[1] < 12800.0
 
 
 # --- indicators -----------------------------------------------------------------------------------
@@ -95,10 +102,10 @@ def test_moments_combine_exactly() -> None:
     rng = np.random.default_rng(3)
     x = 5.0 + rng.standard_normal(10001) ** 3
     parts = np.split(x, [17, 4000, 4001, 9000])
-    m = dg.Moments.of(parts[0])
+    m = Moments.of(parts[0])
     for p in parts[1:]:
-        m = m + dg.Moments.of(p)
-    whole = dg.Moments.of(x)
+        m = m + Moments.of(p)
+    whole = Moments.of(x)
     for name in ("n", "mean", "m2", "m3", "m4", "max", "min"):
         assert getattr(m, name) == pytest.approx(getattr(whole, name), rel=1e-10)
 
@@ -106,19 +113,19 @@ def test_moments_combine_exactly() -> None:
 def test_indicators_against_scipy_and_closed_forms() -> None:
     rng = np.random.default_rng(4)
     x = rng.standard_normal(48000) ** 3
-    ind = dg.indicators(dg.Moments.of(x), dg.amplitude_spectrum(x, FS))
+    ind = indicators(Moments.of(x), amplitude_spectrum(x, FS))
     assert ind["rms"] == pytest.approx(np.std(x), rel=1e-12)
     assert ind["kurtosis"] == pytest.approx(stats.kurtosis(x, fisher=False), rel=1e-10)
     assert ind["peak"] == pytest.approx(np.max(np.abs(x - x.mean())), rel=1e-12)
     t = np.arange(48000) / FS
     sine = np.sin(2 * np.pi * 500.0 * t)
-    s = dg.indicators(dg.Moments.of(sine), dg.amplitude_spectrum(sine, FS), (0.0, 2000.0))
+    s = indicators(Moments.of(sine), amplitude_spectrum(sine, FS), (0.0, 2000.0))
     assert s["kurtosis"] == pytest.approx(1.5, rel=1e-3)
     assert s["crest_factor"] == pytest.approx(math.sqrt(2), rel=1e-3)
     assert s["centroid_hz"] == pytest.approx(500.0, abs=2.0)
     assert s["entropy"] < 0.2
     white = rng.standard_normal(48000)
-    w = dg.indicators(dg.Moments.of(white), dg.amplitude_spectrum(white, FS), None)
+    w = indicators(Moments.of(white), amplitude_spectrum(white, FS), None)
     assert w["entropy"] > 0.95
     assert w["centroid_hz"] == pytest.approx(FS / 4, rel=0.02)
 
@@ -136,7 +143,7 @@ FF = fault_frequencies(B6205, RPM)
 ])
 def test_synthetic_faults_are_called(fault: str, rate: float, modulation: float) -> None:
     x = impulse_train(rate, modulation_hz=modulation, depth=0.8 if modulation else 0.0)
-    a = dg.analyze(x, FS, B6205, RPM)
+    a = analyze(x, FS, B6205, RPM)
     assert a.decision.fault == fault
     assert a.decision.confidence > 0.8
     assert a.features["shaft_hz_measured"] == pytest.approx(FF.fr_hz, rel=2e-3)
@@ -145,7 +152,7 @@ def test_synthetic_faults_are_called(fault: str, rate: float, modulation: float)
 def test_ball_defect_seen_through_one_race_is_ball() -> None:
     # the outer-race strike reaches the sensor, the inner-race one hardly: 1x BSF and harmonics
     x = impulse_train(2 * FF.bsf_hz, modulation_hz=FF.ftf_hz, depth=0.8, alternate=0.2)
-    a = dg.analyze(x, FS, B6205, RPM)
+    a = analyze(x, FS, B6205, RPM)
     assert a.lines["bsf"].ratio > a.lines["bsf2"].ratio  # 1x BSF carries the evidence
     assert a.decision.fault == "ball" and a.decision.confidence > 0.8
 
@@ -160,13 +167,13 @@ def ball_pass_modulated_noise(m: float, duration_s: float, seed: int = 11) -> np
 
 def test_ball_pass_modulation_is_no_race_fault() -> None:
     x = ball_pass_modulated_noise(0.15, 8.0)
-    a = dg.analyze(x, FS, B6205, RPM)
-    cfg = dg.DiagnosticsConfig()
+    a = analyze(x, FS, B6205, RPM)
+    cfg = DiagnosticsConfig()
     assert a.lines["bpfo"].ratio > cfg.detect_ratio  # the line stands out of its background
     assert a.lines["bpfo"].depth == pytest.approx(0.15, rel=0.3)  # ... at the depth it has
     assert a.decision.fault == "none"
     # the same with a detect_depth of 0 (the ratio alone) is a race call
-    assert dg.analyze(x, FS, B6205, RPM, dg.DiagnosticsConfig(detect_depth=0.0)).decision.fault \
+    assert analyze(x, FS, B6205, RPM, DiagnosticsConfig(detect_depth=0.0)).decision.fault \
         in ("outer", "unknown")
 
 
@@ -174,7 +181,7 @@ def test_ball_defect_beside_ball_pass_modulation_is_ball() -> None:
     x = impulse_train(2 * FF.bsf_hz, modulation_hz=FF.ftf_hz, depth=0.8, noise=0.0,
                       duration_s=4.0)
     x += 2.0 * x.std() * ball_pass_modulated_noise(0.4, 4.0)
-    a = dg.analyze(x, FS, B6205, RPM)
+    a = analyze(x, FS, B6205, RPM)
     assert a.decision.fault == "ball" and a.decision.confidence > 0.8
 
 
@@ -185,18 +192,18 @@ def test_inner_race_sideband_on_a_ball_line_counts_for_the_inner_race() -> None:
           "bpfi_sbu": 96.0, "bsf": 36.0, "bsf2_sbl": 66.0}
     ratio = {"fr": 100.0, "bpfi": 25.0, "bpfi2": 12.0, "bpfi_sbl": 24.0, "bpfi_sbu": 20.0,
              "bsf": 18.0, "bsf2_sbl": 24.0}
-    lines = {n: dg.Line(n, at.get(n, 200.0 + k), at.get(n, 200.0 + k), 1.0, ratio.get(n, 1.5))
-             for k, n in enumerate(dg.line_names())}
-    decision = dg.decide_fault(lines)
+    lines = {n: Line(n, at.get(n, 200.0 + k), at.get(n, 200.0 + k), 1.0, ratio.get(n, 1.5))
+             for k, n in enumerate(line_names())}
+    decision = decide_fault(lines)
     assert decision.fault == "inner"
-    assert dg.fundamental(lines, "ball").name == "bsf2"  # the BSF line is the inner race's
+    assert fundamental(lines, "ball").name == "bsf2"  # the BSF line is the inner race's
     lines["bsf"] = replace(lines["bsf"], freq_hz=34.0)  # off the sideband: a ball line again
-    assert dg.fundamental(lines, "ball").name == "bsf"
+    assert fundamental(lines, "ball").name == "bsf"
 
 
 def test_noise_alone_is_no_fault() -> None:
     x = np.random.default_rng(5).standard_normal(int(2 * FS))
-    decision = dg.analyze(x, FS, B6205, RPM).decision
+    decision = analyze(x, FS, B6205, RPM).decision
     assert decision.fault == "none"
     assert decision.confidence > 0.8
 
@@ -204,7 +211,7 @@ def test_noise_alone_is_no_fault() -> None:
 def test_speed_off_nominal_is_refined_from_the_lines() -> None:
     true_rpm = RPM * 1.012  # 1.2 % faster than the operator says
     x = impulse_train(fault_frequencies(B6205, true_rpm).bpfo_hz, duration_s=4.0)
-    a = dg.analyze(x, FS, B6205, RPM)
+    a = analyze(x, FS, B6205, RPM)
     assert a.decision.fault == "outer"
     assert a.features["shaft_hz_measured"] == pytest.approx(true_rpm / 60, rel=1e-3)
     assert a.lines["bpfo2"].freq_hz == pytest.approx(2 * a.fault_hz.bpfo_hz, abs=0.5)
@@ -214,9 +221,9 @@ def test_mains_line_one_percent_from_bpfi_is_not_a_fault() -> None:
     rpm = 60 * 101.0 / (FF.bpfi_hz / FF.fr_hz)  # nominal BPFI 101 Hz, 1 % above 100 Hz mains
     x = np.random.default_rng(6).standard_normal(int(4 * FS))
     x *= 1 + 0.9 * np.cos(2 * np.pi * 100.0 * np.arange(x.size) / FS)
-    plain = dg.analyze(x, FS, B6205, rpm, dg.DiagnosticsConfig(mains_hz=()))
+    plain = analyze(x, FS, B6205, rpm, DiagnosticsConfig(mains_hz=()))
     assert plain.lines["bpfi"].freq_hz == pytest.approx(100.0)  # without rejection it is taken
-    a = dg.analyze(x, FS, B6205, rpm)
+    a = analyze(x, FS, B6205, rpm)
     assert a.decision.fault == "none"
     assert abs(a.lines["bpfi"].freq_hz - 100.0) > 0.2
 
@@ -227,31 +234,31 @@ def test_inner_fault_beside_a_mains_line_is_found_at_the_real_speed() -> None:
     true_rpm = nominal_rpm * 1.006
     fr = true_rpm / 60
     x = impulse_train(ratio * fr, modulation_hz=fr, depth=0.8, mains_hz=100.0, duration_s=4.0)
-    a = dg.analyze(x, FS, B6205, nominal_rpm)
+    a = analyze(x, FS, B6205, nominal_rpm)
     assert a.decision.fault == "inner"
     assert a.lines["bpfi"].freq_hz == pytest.approx(ratio * fr, abs=0.3)
     assert a.features["shaft_hz_measured"] == pytest.approx(fr, rel=2e-3)
 
 
 def test_feature_keys_are_the_documented_ones() -> None:
-    a = dg.analyze(impulse_train(FF.bpfo_hz), FS, B6205, RPM)
-    assert tuple(a.features) == dg.feature_names()
+    a = analyze(impulse_train(FF.bpfo_hz), FS, B6205, RPM)
+    assert tuple(a.features) == feature_names()
     for key in ("rms", "kurtosis", "crest_factor", "entropy", "centroid_hz", "shaft_hz_measured",
                 "bpfo_amp", "bpfo_ratio", "bpfi_amp", "bpfi_ratio", "bsf_amp", "bsf_ratio"):
         assert key in a.features
 
 
 def test_decision_rules_on_constructed_lines() -> None:
-    def lines(**ratios: float) -> dict[str, dg.Line]:
-        return {n: dg.Line(n, 1.0, 1.0, 1.0, ratios.get(n, 1.5)) for n in dg.line_names()}
+    def lines(**ratios: float) -> dict[str, Line]:
+        return {n: Line(n, 1.0, 1.0, 1.0, ratios.get(n, 1.5)) for n in line_names()}
 
-    cfg = dg.DiagnosticsConfig()
-    assert dg.decide_fault(lines(bpfo=50, bpfo2=20), cfg).fault == "outer"
-    assert dg.decide_fault(lines(bpfi=50, bpfi_sbl=10), cfg).fault == "inner"
-    assert dg.decide_fault(lines(bpfo=50), cfg).fault == "unknown"  # no confirming line
-    both = dg.decide_fault(lines(bpfo=40, bpfo2=10, bpfi=40, bpfi2=10), cfg)
+    cfg = DiagnosticsConfig()
+    assert decide_fault(lines(bpfo=50, bpfo2=20), cfg).fault == "outer"
+    assert decide_fault(lines(bpfi=50, bpfi_sbl=10), cfg).fault == "inner"
+    assert decide_fault(lines(bpfo=50), cfg).fault == "unknown"  # no confirming line
+    both = decide_fault(lines(bpfo=40, bpfo2=10, bpfi=40, bpfi2=10), cfg)
     assert both.fault == "unknown" and both.family in ("outer", "inner")
-    assert dg.decide_fault(lines(bpfo=5.9, bpfo2=30), cfg).fault == "none"
+    assert decide_fault(lines(bpfo=5.9, bpfo2=30), cfg).fault == "none"
 
 
 # --- input checks ---------------------------------------------------------------------------------
@@ -264,21 +271,21 @@ def test_decision_rules_on_constructed_lines() -> None:
 ])
 def test_bad_signals_raise_one_line(x: np.ndarray, message: str) -> None:
     with pytest.raises(ValueError, match=message) as info:
-        dg.analyze(x, FS, B6205, RPM)
+        analyze(x, FS, B6205, RPM)
     assert "\n" not in str(info.value)
 
 
 def test_bad_config_raises() -> None:
     with pytest.raises(ValueError, match="tolerance"):
-        dg.DiagnosticsConfig(fine_tolerance=0.1, tolerance=0.01)
+        DiagnosticsConfig(fine_tolerance=0.1, tolerance=0.01)
     with pytest.raises(ValueError, match="band_hz"):
-        dg.DiagnosticsConfig(band_hz=(3000.0, 2000.0))
+        DiagnosticsConfig(band_hz=(3000.0, 2000.0))
 
 
 # --- rolling --------------------------------------------------------------------------------------
 
-def _rolling(x: np.ndarray, chunk: int, **kw: object) -> tuple[dg.RollingAnalyzer, list]:
-    ra = dg.RollingAnalyzer(FS, B6205, RPM, **kw)
+def _rolling(x: np.ndarray, chunk: int, **kw: object) -> tuple[RollingAnalyzer, list]:
+    ra = RollingAnalyzer(FS, B6205, RPM, **kw)
     out = []
     for i in range(0, x.size, chunk):
         out += ra.push(x[i:i + chunk], first_sample=i)
@@ -294,7 +301,7 @@ def test_rolling_equals_batch_whatever_the_chunking() -> None:
     for k, (ra_k, rb_k) in enumerate(zip(a, b)):
         end = n + k * ra.hop_samples
         assert ra_k.end_sample == end
-        batch = dg.analyze(x[end - n:end], FS, B6205, RPM, ra.config)
+        batch = analyze(x[end - n:end], FS, B6205, RPM, ra.config)
         for key, value in batch.features.items():
             assert ra_k.features[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
             assert rb_k.features[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
@@ -303,7 +310,7 @@ def test_rolling_equals_batch_whatever_the_chunking() -> None:
 
 def test_rolling_gap_and_rate_change_restart_the_window() -> None:
     x = impulse_train(FF.bpfo_hz, duration_s=3.0)
-    ra = dg.RollingAnalyzer(FS, B6205, RPM)
+    ra = RollingAnalyzer(FS, B6205, RPM)
     n = ra.window_samples
     assert len(ra.push(x[:n], first_sample=0)) == 1
     # a chunk that does not start where the last one ended: no result until a full new window
@@ -317,7 +324,7 @@ def test_rolling_gap_and_rate_change_restart_the_window() -> None:
 
 def test_rolling_rejects_bad_chunks_and_carries_on() -> None:
     x = impulse_train(FF.bpfo_hz, duration_s=2.0)
-    ra = dg.RollingAnalyzer(FS, B6205, RPM)
+    ra = RollingAnalyzer(FS, B6205, RPM)
     ra.push(x[:9000], first_sample=0)
     with pytest.raises(ValueError, match="NaN"):
         ra.push(np.full(100, np.nan), first_sample=9000)
@@ -327,11 +334,11 @@ def test_rolling_rejects_bad_chunks_and_carries_on() -> None:
 
 
 def test_rolling_update_keeps_the_hop_tiling() -> None:
-    ra = dg.RollingAnalyzer(25600.0, get_bearing("6206"), 1500.0)
+    ra = RollingAnalyzer(25600.0, get_bearing("6206"), 1500.0)
     assert ra.hop_samples == 6400 and ra.window_samples == 25600
     assert ra.config.segment_s == pytest.approx(0.125)
     with pytest.raises(ValueError, match="whole number of hops"):
-        dg.RollingAnalyzer(FS, B6205, RPM, window_s=1.0, hop_s=0.3)
+        RollingAnalyzer(FS, B6205, RPM, window_s=1.0, hop_s=0.3)
 
 
 # --- real records (CWRU, 6205 at 1797 rpm, in g) -------------------------------------------------
@@ -347,11 +354,11 @@ CWRU = {"130": ("cwru_130_OR007at6_0_DE.npy", 12000.0, {"outer"}),
 def test_cwru_records(cwru_dir, record: str) -> None:
     name, fs, expected = CWRU[record]
     x = np.load(cwru_dir / name)
-    whole = dg.analyze(x, fs, B6205, RPM)
+    whole = analyze(x, fs, B6205, RPM)
     assert whole.decision.fault in expected
     assert whole.decision.confidence > 0.9
     # every 1 s window of the monitor's stream agrees
-    ra = dg.RollingAnalyzer(fs, B6205, RPM, window_s=1.0, hop_s=0.5)
+    ra = RollingAnalyzer(fs, B6205, RPM, window_s=1.0, hop_s=0.5)
     calls = [a.decision.fault for a in ra.push(x)]
     assert len(calls) >= 8 and set(calls) <= expected
 
@@ -360,15 +367,15 @@ def test_cwru_ball_record_has_ball_pass_lines_without_the_depth_of_a_fault(cwru_
     # what called record 118 an outer-race fault: a BPFO line far above its background over the
     # whole record, but carrying a small share of the band's power (impacts carry most of it)
     x = np.load(cwru_dir / CWRU["118"][0])
-    a = dg.analyze(x, 12000.0, B6205, RPM)
-    assert a.lines["bpfo"].ratio > 2 * dg.DiagnosticsConfig().detect_ratio
-    assert a.lines["bpfo"].depth < dg.DiagnosticsConfig().detect_depth
-    outer = dg.analyze(np.load(cwru_dir / CWRU["130"][0]), 12000.0, B6205, RPM)
-    assert outer.lines["bpfo"].depth > 2 * dg.DiagnosticsConfig().detect_depth
+    a = analyze(x, 12000.0, B6205, RPM)
+    assert a.lines["bpfo"].ratio > 2 * DiagnosticsConfig().detect_ratio
+    assert a.lines["bpfo"].depth < DiagnosticsConfig().detect_depth
+    outer = analyze(np.load(cwru_dir / CWRU["130"][0]), 12000.0, B6205, RPM)
+    assert outer.lines["bpfo"].depth > 2 * DiagnosticsConfig().detect_depth
 
 
 def test_rolling_skips_a_constant_window() -> None:
-    ra = dg.RollingAnalyzer(FS, B6205, RPM)
+    ra = RollingAnalyzer(FS, B6205, RPM)
     assert ra.push(np.zeros(int(FS))) == [] and ra.skipped == 1
     assert len(ra.push(impulse_train(FF.bpfo_hz, duration_s=1.0))) == 4
 
@@ -383,9 +390,9 @@ def test_simulated_ball_defect_is_ball_not_a_race_fault(rpm: float) -> None:
     bearing, fs = get_bearing("6206"), 25600.0
     model = make_model(bearing, Operating(rpm=rpm, condition="ball", clearance_um=20.0))
     x = simulate_batch([model], 1.55, fs, noise_rms=1.0, seed=4)[0, 1, int(0.55 * fs):]
-    a = dg.analyze(x, fs, bearing, rpm)
+    a = analyze(x, fs, bearing, rpm)
     assert a.decision.fault == "ball" and a.decision.confidence > 0.9
     # the cage carries the defective ball through the load zone: bursts at FTF, whose comb
     # holds BPFO (its 9th harmonic); that BPFO line is the ball's, not an outer-race fault's
     assert a.lines["ftf"].depth > 1.0
-    assert dg.fundamental(a.lines, "outer") is None
+    assert fundamental(a.lines, "outer") is None

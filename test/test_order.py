@@ -10,8 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bearing_ros.analysis import diagnostics as dg
 from bearing_ros.analysis import order
+from bearing_ros.analysis.diagnostics import analyze
+from bearing_ros.analysis.rolling import RollingAnalyzer
+from bearing_ros.analysis.spectra import band_envelope
 from bearing_ros.bench.signals import fault_orders, fault_signal, ramp
 from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 
@@ -80,18 +82,18 @@ def test_run_ups_and_coast_downs_are_diagnosed_in_the_order_domain(
         condition: str, fault: str, rpm0: float, rpm1: float) -> None:
     speed = ramp(rpm0, rpm1, 4.0, FS)
     x = fault_signal(condition, B6206, speed, FS, seed=7)
-    a = dg.analyze(x, FS, B6206, 0.5 * (rpm0 + rpm1), shaft_hz=speed)
+    a = analyze(x, FS, B6206, 0.5 * (rpm0 + rpm1), shaft_hz=speed)
     assert a.order_tracked
     assert a.decision.fault == fault
     assert a.features["shaft_hz_measured"] == pytest.approx(speed.mean(), rel=2e-3)
     if condition != "normal":  # at one nominal speed the lines smear over a factor 2
-        assert dg.analyze(x, FS, B6206, 0.5 * (rpm0 + rpm1)).decision.fault != fault
+        assert analyze(x, FS, B6206, 0.5 * (rpm0 + rpm1)).decision.fault != fault
 
 
 def test_steady_speed_channel_stays_in_the_time_domain_at_the_measured_speed() -> None:
     speed = np.full(int(2 * FS), 1512.0 / 60)  # 0.8 % off the operator's 1500 rpm
     x = fault_signal("outer", B6206, speed, FS, seed=2)
-    a = dg.analyze(x, FS, B6206, 1500.0, shaft_hz=speed)
+    a = analyze(x, FS, B6206, 1500.0, shaft_hz=speed)
     assert not a.order_tracked and a.decision.fault == "outer"
     assert a.fault_hz.bpfo_hz == pytest.approx(fault_frequencies(B6206, 1512.0).bpfo_hz,
                                                rel=1e-3)
@@ -101,26 +103,26 @@ def test_tacholess_from_a_fault_line_diagnoses_a_run_up() -> None:
     # no speed channel: the BPFO line of the squared envelope, followed through the run-up
     speed = ramp(900.0, 1800.0, 4.0, FS)
     x = fault_signal("outer", B6206, speed, FS, seed=5)
-    env, fs_env = dg.band_envelope(x, FS, (5000.0, 9000.0))
+    env, fs_env = band_envelope(x, FS, (5000.0, 9000.0))
     q = fault_orders(B6206)["outer"]
     tracked = order.track_speed(env, fs_env, q, (0.9 * q * 15.0, 1.1 * q * 30.0))
     shaft = np.interp(np.arange(x.size) / FS, np.arange(env.size) / fs_env, tracked)
     assert np.median(np.abs(shaft / speed - 1)) < 0.01
-    a = dg.analyze(x, FS, B6206, 1350.0, shaft_hz=shaft)
+    a = analyze(x, FS, B6206, 1350.0, shaft_hz=shaft)
     assert a.order_tracked and a.decision.fault == "outer"
 
 
 def test_rolling_windows_of_a_coast_down_are_order_tracked() -> None:
     speed = ramp(1800.0, 900.0, 4.0, FS)
     x = fault_signal("inner", B6206, speed, FS, seed=9)
-    ra = dg.RollingAnalyzer(FS, B6206, 1350.0, window_s=1.0, hop_s=0.5)
+    ra = RollingAnalyzer(FS, B6206, 1350.0, window_s=1.0, hop_s=0.5)
     out = []
     for i in range(0, x.size, 2560):  # 0.1 s chunks, speed beside the samples
         out += ra.push(x[i:i + 2560], first_sample=i, shaft_hz=speed[i:i + 2560])
     assert len(out) == 7 and all(a.order_tracked for a in out)
     assert [a.decision.fault for a in out] == ["inner"] * 7
     # the same window as one batch analysis
-    last = dg.analyze(x[-int(FS):], FS, B6206, 1350.0, ra.config, shaft_hz=speed[-int(FS):])
+    last = analyze(x[-int(FS):], FS, B6206, 1350.0, ra.config, shaft_hz=speed[-int(FS):])
     assert out[-1].features["bpfi_ratio"] == pytest.approx(last.features["bpfi_ratio"], rel=1e-9)
 
 
@@ -132,7 +134,7 @@ def test_rolling_windows_of_a_coast_down_are_order_tracked() -> None:
 def test_bad_speed_channels_raise_one_line(speed: np.ndarray, message: str) -> None:
     x = np.random.default_rng(0).standard_normal(51200)
     with pytest.raises(ValueError, match=message) as info:
-        dg.analyze(x, FS, B6206, 1500.0, shaft_hz=speed)
+        analyze(x, FS, B6206, 1500.0, shaft_hz=speed)
     assert "\n" not in str(info.value)
 
 
@@ -147,9 +149,9 @@ def test_another_bearing_is_diagnosed_at_steady_and_varying_speed(condition: str
 
     bearing = bearing_from_mapping("mfpt", MFPT)
     steady = np.full(int(2 * FS), 1500.0 / 60)
-    a = dg.analyze(fault_signal(condition, bearing, steady, FS, seed=1), FS, bearing, 1500.0)
+    a = analyze(fault_signal(condition, bearing, steady, FS, seed=1), FS, bearing, 1500.0)
     assert a.decision.fault == condition
     speed = ramp(1800.0, 900.0, 4.0, FS)
-    b = dg.analyze(fault_signal(condition, bearing, speed, FS, seed=2), FS, bearing, 1350.0,
-                   shaft_hz=speed)
+    b = analyze(fault_signal(condition, bearing, speed, FS, seed=2), FS, bearing, 1350.0,
+                shaft_hz=speed)
     assert b.order_tracked and b.decision.fault == condition

@@ -66,7 +66,9 @@ from scipy.interpolate import PchipInterpolator
 from ..limits import LIMITS
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
-from . import diagnostics as dg
+from .diagnostics_config import DiagnosticsConfig
+from .indicators import Moments, indicators
+from .spectra import amplitude_spectrum
 from .store import CurveStore, MemoryStore
 
 CLEARANCE_INDICATORS: tuple[str, ...] = ("rms", "kurtosis", "crest_factor", "entropy",
@@ -124,7 +126,7 @@ class OperatingPoint:
     channel: int = 1
     window_s: float = 1.0
     structure: Structure = Structure()
-    config: dg.DiagnosticsConfig = dg.DiagnosticsConfig()
+    config: DiagnosticsConfig = DiagnosticsConfig()
 
     def __post_init__(self) -> None:
         Operating(rpm=self.rpm, load_n=self.load_n, defect_width_mm=self.defect_width_mm,
@@ -730,15 +732,15 @@ def make_curve(point: OperatingPoint, condition: str, settings: CalibrationSetti
 
 
 def window_indicators(x: np.ndarray, fs_hz: float,
-                      config: dg.DiagnosticsConfig) -> dict[str, float]:
+                      config: DiagnosticsConfig) -> dict[str, float]:
     """The indicators of one window, as :func:`~bearing_ros.analysis.diagnostics.analyze`
     computes them."""
-    return dg.indicators(dg.Moments.of(x), dg.amplitude_spectrum(x, fs_hz, config.segment_s),
-                         config.centroid_band_hz)
+    return indicators(Moments.of(x), amplitude_spectrum(x, fs_hz, config.segment_s),
+                      config.centroid_band_hz)
 
 
 def record_indicators(x: np.ndarray, fs_hz: float, window_s: float,
-                      config: dg.DiagnosticsConfig) -> dict[str, float]:
+                      config: DiagnosticsConfig) -> dict[str, float]:
     """Indicators of a record as the calibration sees them: the mean over back-to-back windows
     of ``window_s`` (``rms`` averaged as its logarithm)."""
     n = int(round(window_s * fs_hz))

@@ -40,7 +40,7 @@ none is given: where the rig departs from the model in ways a constant offset do
 one. A window of another condition than the baseline's is estimated without it.
 
 **Fault.** The envelope lines decide the fault
-(:func:`~bearing_ros.analysis.diagnostics.decide_fault`). One physical effect needs the model: a
+(:func:`~bearing_ros.analysis.decision.decide_fault`). One physical effect needs the model: a
 healthy bearing with clearance vibrates at the ball-pass frequency (varying compliance), and in this
 model each ball entering the load zone excites the structural resonances, so a healthy simulated
 bearing shows BPFO lines in its envelope spectrum. An ``outer`` call (or ``unknown`` leaning to
@@ -71,7 +71,8 @@ import numpy as np
 
 from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
-from . import diagnostics as dg
+from .diagnostics import Analysis, analyze
+from .diagnostics_config import DiagnosticsConfig
 from .calibration import (CLEARANCE_INDICATORS, Baseline, Calibrator, Curve,
                           OperatingPoint, Surface, baseline_point_key, record_indicators)
 
@@ -269,7 +270,7 @@ class HealthReport:
         return out
 
 
-def assess(analysis: dg.Analysis, point: OperatingPoint, calibrator: Calibrator,
+def assess(analysis: Analysis, point: OperatingPoint, calibrator: Calibrator,
            clearance_features: Mapping[str, float] | None = None,
            end_sample: int = 0, use_model: bool = True,
            baseline: Baseline | None = None) -> HealthReport:
@@ -373,7 +374,7 @@ def assess(analysis: dg.Analysis, point: OperatingPoint, calibrator: Calibrator,
     return _report(analysis, fault, confidence, est, level, reasons, point, end_sample)
 
 
-def _report(analysis: dg.Analysis, fault: str, confidence: float, est: ClearanceEstimate,
+def _report(analysis: Analysis, fault: str, confidence: float, est: ClearanceEstimate,
             level: str, reasons: list[str], point: OperatingPoint,
             end_sample: int) -> HealthReport:
     return HealthReport(
@@ -469,7 +470,7 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
                   channel: int = 1, noise_rms: float = 0.0,
                   defect_width_mm: float = Operating.defect_width_mm,
                   defect_depth_mm: float = Operating.defect_depth_mm,
-                  config: dg.DiagnosticsConfig = dg.DiagnosticsConfig(),
+                  config: DiagnosticsConfig = DiagnosticsConfig(),
                   calibrator: Calibrator | None = None,
                   use_model: bool = True,
                   shaft_hz: np.ndarray | None = None,
@@ -477,7 +478,7 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
                   baseline: Baseline | None = None,
                   baseline_clearance_um: float | None = None,
                   baseline_clearance_sd_um: float = 0.0
-                  ) -> tuple[dg.Analysis, HealthReport]:
+                  ) -> tuple[Analysis, HealthReport]:
     """Fault and clearance of a whole record of one channel, m/s^2.
 
     The fault lines come from the whole record (finest resolution); the clearance from the
@@ -498,7 +499,7 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
     if isinstance(bearing, str):
         bearing = get_bearing(bearing)
     calibrator = Calibrator() if calibrator is None else calibrator
-    analysis = dg.analyze(x, fs_hz, bearing, rpm, config, shaft_hz=shaft_hz)
+    analysis = analyze(x, fs_hz, bearing, rpm, config, shaft_hz=shaft_hz)
     point = OperatingPoint(bearing, rpm, load_n, fs_hz, defect_width_mm, defect_depth_mm,
                            noise_rms, channel, min(window_s, x.size / fs_hz), structure,
                            config=config)

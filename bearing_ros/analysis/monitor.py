@@ -1,7 +1,7 @@
 """The rolling monitor: a stream of one channel in, a health report per hop out.
 
 Pure NumPy/SciPy, no ROS: :class:`RollingMonitor` joins :class:`~bearing_ros.analysis.
-diagnostics.RollingAnalyzer` (the window's analysis) and :func:`~bearing_ros.analysis.estimator.
+rolling.RollingAnalyzer` (the window's analysis) and :func:`~bearing_ros.analysis.estimator.
 assess` (fault, clearance, health).
 """
 
@@ -14,9 +14,11 @@ import numpy as np
 
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Operating, Structure
-from . import diagnostics as dg
+from .diagnostics import Analysis
+from .diagnostics_config import DiagnosticsConfig
 from .calibration import Baseline, Calibrator, OperatingPoint
 from .estimator import HealthReport, assess, check_baseline_clearance, fit_baseline
+from .rolling import RollingAnalyzer
 
 
 class RollingMonitor:
@@ -54,13 +56,13 @@ class RollingMonitor:
                  *, channel: int = 1, noise_rms: float = 0.0,
                  defect_width_mm: float = Operating.defect_width_mm,
                  defect_depth_mm: float = Operating.defect_depth_mm,
-                 config: dg.DiagnosticsConfig = dg.DiagnosticsConfig(),
+                 config: DiagnosticsConfig = DiagnosticsConfig(),
                  calibrator: Calibrator | None = None, use_model: bool = True,
                  structure: Structure = Structure()) -> None:
         self.bearing = get_bearing(bearing) if isinstance(bearing, str) else bearing
         self.use_model = use_model
-        self.analyzer = dg.RollingAnalyzer(fs_hz, self.bearing, rpm, window_s=window_s,
-                                           hop_s=hop_s, config=config)
+        self.analyzer = RollingAnalyzer(fs_hz, self.bearing, rpm, window_s=window_s,
+                                        hop_s=hop_s, config=config)
         self.calibrator = Calibrator() if calibrator is None else calibrator
         self._point = OperatingPoint(self.bearing, rpm, load_n, fs_hz, defect_width_mm,
                                      defect_depth_mm, noise_rms, channel, window_s,
@@ -121,7 +123,7 @@ class RollingMonitor:
              fs_hz: float | None = None, shaft_hz: np.ndarray | None = None
              ) -> list[HealthReport]:
         """Feed samples (1-D, m/s^2) and, where known, their shaft speed (rev/s); reports of
-        every hop completed. See :meth:`diagnostics.RollingAnalyzer.push` for gaps, sample-rate
+        every hop completed. See :meth:`rolling.RollingAnalyzer.push` for gaps, sample-rate
         changes and the speed."""
         analyses = self.analyzer.push(samples, first_sample=first_sample, fs_hz=fs_hz,
                                       shaft_hz=shaft_hz)
@@ -135,7 +137,7 @@ class RollingMonitor:
             reports.append(report if mark is None else self._take_baseline(a, report, *mark))
         return reports
 
-    def _take_baseline(self, analysis: dg.Analysis, report: HealthReport, clearance_um: float,
+    def _take_baseline(self, analysis: Analysis, report: HealthReport, clearance_um: float,
                        clearance_sd_um: float, source: str) -> HealthReport:
         try:
             self.baseline = fit_baseline(report, analysis.features, self._point,

@@ -33,9 +33,11 @@ from ..physics.bearing import Bearing, bearing_from_mapping, catalogue, get_bear
 from ..physics.model import Operating
 from ..physics.rig import Rig
 from .calibration import Baseline, Calibrator
-from .diagnostics import Analysis, DiagnosticsConfig, check_signal
+from .diagnostics import Analysis
+from .diagnostics_config import DiagnosticsConfig
 from . import estimator
 from .estimator import HealthReport, assess_record
+from .spectra import check_signal
 from .stream_monitor import MonitorSettings, StreamFacts, StreamMonitor, Update
 
 DEFAULT_BEARING = "6206"

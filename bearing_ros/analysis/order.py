@@ -1,7 +1,7 @@
 """Order tracking: the shaft angle of every sample, and signals resampled to uniform shaft angle.
 
 Pure NumPy/SciPy, no ROS; it imports nothing else of the package, so
-:mod:`~bearing_ros.analysis.diagnostics` can build the envelope order spectrum on it.
+:mod:`~bearing_ros.analysis.spectra` can build the envelope order spectrum on it.
 
 At varying speed a bearing's fault lines smear in a spectrum over time, but they stay put over
 shaft angle: BPFO / f_r, BPFI / f_r, BSF / f_r and FTF / f_r are constants of the geometry

@@ -70,7 +70,7 @@ from ..physics.bearing import Bearing
 from ..physics.model import Operating
 from ..physics.rig import Rig
 from .calibration import Baseline, Calibrator
-from .diagnostics import DiagnosticsConfig
+from .diagnostics_config import DiagnosticsConfig
 from .estimator import (HEALTH_LEVELS, HealthReport, baseline_clearance, check_baseline_clearance,
                         health_level)
 from .monitor import RollingMonitor

@@ -26,7 +26,8 @@ from typing import Sequence
 
 import numpy as np
 
-from ..analysis.diagnostics import RollingAnalyzer, analyze
+from ..analysis.diagnostics import analyze
+from ..analysis.rolling import RollingAnalyzer
 from ..physics.bearing import Bearing
 from ..physics.batch import case_seed, simulate_batch
 from ..physics.integrator import simulate

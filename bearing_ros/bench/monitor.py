@@ -163,7 +163,7 @@ CHUNK_BENCH_REPEATS = 2
 def run_chunk_bench(bearing: Bearing, x: np.ndarray) -> dict[str, object]:
     """Seconds per second of data of the window analysis, 0.1 s chunks against one chunk of
     ``x`` (Y axis, m/s^2, :data:`CHUNK_BENCH_S` long), measured alternately."""
-    from ..analysis.diagnostics import RollingAnalyzer
+    from ..analysis.rolling import RollingAnalyzer
 
     small = int(0.1 * BENCH_FS_HZ)
 

@@ -23,7 +23,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..analysis.calibration import Baseline, Calibrator
-from ..analysis.diagnostics import FAULT_FAMILY, Analysis
+from ..analysis.decision import FAULT_FAMILY
+from ..analysis.diagnostics import Analysis
 from ..analysis.estimator import HealthReport
 from ..analysis.offline import Options, Settings, analyze_file, analyze_log
 from ..analysis.stream_monitor import Update

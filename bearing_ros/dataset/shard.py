@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis.calibration import source_hash
-from ..analysis.diagnostics import DiagnosticsConfig, analyze, feature_names
+from ..analysis.diagnostics import analyze, feature_names
+from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure

@@ -37,7 +37,8 @@ from typing import Any, Mapping
 
 import yaml
 
-from ..analysis.diagnostics import DiagnosticsConfig, min_duration_s
+from ..analysis.diagnostics import min_duration_s
+from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..physics.bearing import BearingError, fault_frequencies, get_bearing
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.model import CONDITIONS, OPERATING_LIMITS, Operating, Structure

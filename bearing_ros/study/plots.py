@@ -7,7 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis.diagnostics import Analysis, amplitude_spectrum
+from ..analysis.diagnostics import Analysis
+from ..analysis.spectra import amplitude_spectrum
 from ..analysis.estimator import HealthReport
 from ..analysis.offline import Settings
 from ..physics.bearing import fault_frequencies

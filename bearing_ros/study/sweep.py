@@ -25,7 +25,7 @@ direction, as the monitor does), in m/s^2. The study's questions:
 The analysis uses the diagnostics' defaults with two exceptions (:func:`sweep_config`):
 
 * one fixed demodulation band for every case, the diagnostics' default resonance band
-  (:func:`~bearing_ros.analysis.diagnostics.default_resonance_band`, 4.3-10.2 kHz at 25.6 kHz,
+  (:func:`~bearing_ros.analysis.kurtogram.default_resonance_band`, 4.3-10.2 kHz at 25.6 kHz,
   holding the model's housing and sensor modes). With the kurtogram's choice the band, hence the
   scale of every envelope amplitude, jumps between neighbouring cases (by up to ~600x at 1500 rpm,
   outer race), which would make envelope amplitudes incomparable across the grid;
@@ -47,10 +47,12 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ..analysis.diagnostics import (INDICATORS, Analysis, DiagnosticsConfig, Moments,
-                                    amplitude_spectrum, analyze, default_resonance_band,
-                                    fault_lines, feature_names, indicators, min_duration_s,
-                                    plain_envelope_spectrum)
+from ..analysis.diagnostics import Analysis, analyze, feature_names, min_duration_s
+from ..analysis.diagnostics_config import DiagnosticsConfig
+from ..analysis.indicators import INDICATORS, Moments, indicators
+from ..analysis.kurtogram import default_resonance_band
+from ..analysis.spectra import amplitude_spectrum, plain_envelope_spectrum
+from ..analysis.speed import fault_lines
 from ..io.stream import CHANNELS
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.bearing import Bearing, fault_frequencies
@@ -234,7 +236,7 @@ def spectrum_line_amplitudes(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm:
     """Amplitudes of :data:`SPECTRUM_LINES` in the plain amplitude spectrum of ``x``, units of x.
 
     One Hann-windowed segment over the whole record (resolution 1 / duration), searched with the
-    diagnostics' line search (:func:`~bearing_ros.analysis.diagnostics.fault_lines`, speed refined
+    diagnostics' line search (:func:`~bearing_ros.analysis.speed.fault_lines`, speed refined
     from the lines that stand out) exactly as the envelope lines are. Keys ``spectrum_<line>_amp``.
     """
     spectrum = amplitude_spectrum(x, fs_hz, segment_s=x.size / fs_hz)
@@ -246,7 +248,7 @@ def other_definitions(x: np.ndarray, fs_hz: float, analysis: Analysis, bearing: 
                       rpm: float, config: DiagnosticsConfig) -> dict[str, float]:
     """The :data:`DEFINITIONS` of ``x`` (``analysis`` its :func:`~bearing_ros.analysis.
     diagnostics.analyze` with ``config``): the :data:`PLAIN_ENVELOPE_LINES` in the plain
-    envelope spectrum of ``config``'s band (:func:`~bearing_ros.analysis.diagnostics.
+    envelope spectrum of ``config``'s band (:func:`~bearing_ros.analysis.spectra.
     plain_envelope_spectrum`, the same line search as the squared one), m/s^2, and the spectral
     centroid of the analysis' Welch amplitude spectrum over 0 .. fs/2, Hz."""
     lines, _ = fault_lines(plain_envelope_spectrum(x, fs_hz, config.band_hz),
