@@ -66,6 +66,7 @@ from scipy.interpolate import PchipInterpolator
 from ..limits import LIMITS
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
+from .diagnostics import ANALYSIS_SOURCES
 from .diagnostics_config import DiagnosticsConfig
 from .indicators import Moments, indicators
 from .spectra import amplitude_spectrum
@@ -232,7 +233,7 @@ states a wrong clearance with a tight interval."""
 
 CURVE_SOURCES: tuple[str, ...] = ("physics/bearing.py", "physics/model.py", "physics/kernels.py",
                                    "physics/integrator.py", "physics/batch.py",
-                                   "analysis/diagnostics.py", "analysis/calibration.py")
+                                   *ANALYSIS_SOURCES, "analysis/calibration.py")
 """Source files (relative to the package) a curve depends on: all of them enter its key."""
 
 

@@ -46,6 +46,13 @@ from .spectra import (Spectrum, amplitude_spectrum, check_signal, envelope_order
                       squared_envelope_spectrum)
 from .speed import fault_lines
 
+ANALYSIS_SOURCES: tuple[str, ...] = (
+    "analysis/diagnostics.py", "analysis/diagnostics_config.py", "analysis/spectra.py",
+    "analysis/order.py", "analysis/kurtogram.py", "analysis/lines.py", "analysis/speed.py",
+    "analysis/decision.py", "analysis/indicators.py")
+"""Source files (relative to the package) the results of :func:`analyze` depend on: a cached
+result (a curve, a dataset shard) keys on all of them."""
+
 
 def feature_names() -> tuple[str, ...]:
     """Every key of :attr:`Analysis.features`, the single list the reports and JSON use."""

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis.calibration import source_hash
-from ..analysis.diagnostics import analyze, feature_names
+from ..analysis.diagnostics import ANALYSIS_SOURCES, analyze, feature_names
 from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
@@ -52,7 +52,7 @@ SIGNAL_COLUMNS = CHANNELS
 CHECK_BATCH_ROWS = 16
 """Rows read at a time when a shard is verified (bounds memory)."""
 SOURCES = ("physics/bearing.py", "physics/model.py", "physics/kernels.py", "physics/integrator.py",
-           "physics/batch.py", "analysis/diagnostics.py", "dataset/plan.py", "dataset/shard.py")
+           "physics/batch.py", *ANALYSIS_SOURCES, "dataset/plan.py", "dataset/shard.py")
 """Source files a record's values depend on: their hash is part of every shard's identity."""
 
 
