@@ -1,7 +1,7 @@
 """The calibration package's structure: what its cache key hashes, and how its modules import.
 
-No simulation: the source walk runs on a temporary copy of the package's sources, the import
-graph is read from the source text.
+No simulation: the source walk runs on a temporary copy of the package's sources; the import
+graph is read from the source text here too, independently of :mod:`key`'s reader.
 """
 
 from __future__ import annotations
@@ -18,60 +18,59 @@ PACKAGE = key.PACKAGE
 CALIBRATION = PACKAGE / "analysis" / "calibration"
 
 
-def unhashed(paths: tuple[str, ...], root: Path) -> str:
-    """:func:`~key.source_hash` without its cache (the tree changes between calls here)."""
-    return key.source_hash.__wrapped__(paths, root)
+def unhashed(root: Path) -> str:
+    """:func:`~key.source_hash` of the package under ``root``, without its cache (the tree
+    changes between calls here)."""
+    return key.source_hash.__wrapped__(key.CURVE_MODULES, root)
 
 
 @pytest.fixture
 def sources(tmp_path) -> Path:
-    """A copy of what :data:`~key.CURVE_PATHS` names (byte code left behind), as a package root."""
+    """A copy of the package's sources (byte code left behind), as a package root."""
     root = tmp_path / "bearing_ros"
-    for name in key.CURVE_PATHS:
-        if (PACKAGE / name).is_dir():
-            shutil.copytree(PACKAGE / name, root / name,
-                            ignore=shutil.ignore_patterns("__pycache__"))
-        else:
-            (root / name).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(PACKAGE / name, root / name)
+    shutil.copytree(PACKAGE, root, ignore=shutil.ignore_patterns("__pycache__"))
     return root
 
 
 def test_source_hash_is_stable_across_calls_and_copies(sources) -> None:
-    first = unhashed(key.CURVE_PATHS, sources)
-    assert unhashed(key.CURVE_PATHS, sources) == first
+    first = unhashed(sources)
+    assert unhashed(sources) == first
     assert key.source_hash() == first  # the copy holds the same files under the same names
     assert key.source_files(root=sources) == key.source_files()
-    assert "physics/speed.py" in key.source_files()
+    assert "physics/speed.py" in key.source_files()  # the integrator's: the old list left it out
+    assert "analysis/estimator.py" not in key.source_files()  # reads curves, does not make them
 
 
-def test_a_file_added_to_physics_changes_the_hash(sources) -> None:
-    before = unhashed(key.CURVE_PATHS, sources)
+def test_a_module_the_model_comes_to_import_changes_the_hash(sources) -> None:
+    before = unhashed(sources)
     (sources / "physics" / "friction.py").write_text("MU = 0.1\n")
+    assert unhashed(sources) == before  # nothing imports it: no curve can depend on it
+    model = sources / "physics" / "model.py"
+    model.write_text(model.read_text() + "\nfrom .friction import MU  # noqa\n")
     assert "physics/friction.py" in key.source_files(root=sources)
-    assert unhashed(key.CURVE_PATHS, sources) != before
+    assert unhashed(sources) != before
 
 
 def test_a_changed_file_changes_the_hash(sources) -> None:
-    before = unhashed(key.CURVE_PATHS, sources)
+    before = unhashed(sources)
     path = sources / "analysis" / "calibration" / "curve.py"
     path.write_text(path.read_text() + "\n")
-    assert unhashed(key.CURVE_PATHS, sources) != before
+    assert unhashed(sources) != before
 
 
 def test_byte_code_and_numba_caches_do_not_change_the_hash(sources) -> None:
-    before = unhashed(key.CURVE_PATHS, sources)
+    before = unhashed(sources)
     cache = sources / "physics" / "__pycache__"
     cache.mkdir()
     for name in ("kernels.integrate-1.py311.nbi", "kernels.integrate-1.py311.1.nbc",
                  "kernels.cpython-311.pyc", "stray.py"):
         (cache / name).write_bytes(b"\x00cache")
-    assert unhashed(key.CURVE_PATHS, sources) == before
+    assert unhashed(sources) == before
 
 
-def test_a_missing_source_path_is_an_error(sources) -> None:
-    with pytest.raises(FileNotFoundError, match="analysis/spectra.py"):
-        key.source_files(("physics", "analysis/spectra.py"), sources)
+def test_a_missing_module_is_an_error(sources) -> None:
+    with pytest.raises(FileNotFoundError, match="bearing_ros.analysis.nothing"):
+        key.source_files(("bearing_ros.analysis.nothing",), sources)
 
 
 # --- the import graph, from the source text ------------------------------------------------------
@@ -129,7 +128,7 @@ def graph() -> dict[str, set[str]]:
     return out
 
 
-def test_curve_paths_hold_every_module_the_package_imports() -> None:
+def test_the_key_holds_every_module_the_package_imports() -> None:
     hashed = set(key.source_files())
     needed = {module_file(name).relative_to(PACKAGE).as_posix() for name in graph()}
     assert "physics/speed.py" in needed  # the integrator's, which the old list left out

@@ -32,7 +32,8 @@ from typing import Any
 import numpy as np
 
 from ..analysis.calibration import source_hash
-from ..analysis.diagnostics import DiagnosticsConfig, analyze, feature_names
+from ..analysis.diagnostics import analyze, feature_names
+from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
@@ -50,9 +51,10 @@ SIGNAL_COLUMNS = CHANNELS
 """Signal columns, one list per record: ``x``, ``y`` (m/s^2)."""
 CHECK_BATCH_ROWS = 16
 """Rows read at a time when a shard is verified (bounds memory)."""
-SOURCES = ("physics/bearing.py", "physics/model.py", "physics/kernels.py", "physics/integrator.py",
-           "physics/batch.py", "analysis/diagnostics.py", "dataset/plan.py", "dataset/shard.py")
-"""Source files a record's values depend on: their hash is part of every shard's identity."""
+SOURCES = ("bearing_ros.dataset.plan", "bearing_ros.dataset.shard")
+"""The modules a record is made by: their files and every module they import (the model, the
+integrator, the analysis; :func:`~bearing_ros.analysis.calibration.key.source_files`) are
+hashed into every shard's identity."""
 
 
 def code_hash() -> str:

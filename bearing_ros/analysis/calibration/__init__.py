@@ -51,7 +51,7 @@ versions of NumPy, SciPy and numba, so a code change never reuses a stale curve.
 - :mod:`~.settings`: :class:`OperatingPoint`, :class:`Nuisance`, :data:`NUISANCES`,
   :data:`GAIN_PRIOR`, :data:`WIDTH_OFFSETS_MM`, :data:`MIN_WIDTH_MM`,
   :class:`CalibrationSettings`, :data:`EXACT_RIG`, :data:`CLEARANCE_INDICATORS`;
-- :mod:`~.key`: :data:`CURVE_PATHS`, :func:`source_files`, :func:`source_hash`,
+- :mod:`~.key`: :data:`CURVE_MODULES`, :func:`source_files`, :func:`source_hash`,
   :func:`calibration_key`;
 - :mod:`~.curve`: :class:`Curve` (and its ``.npz`` file), :func:`indicator_vector`,
   :data:`SIGMA_FLOOR`, :data:`POOL_NODES`, the covariance helpers;
@@ -73,14 +73,14 @@ each other directly.
 from .baseline import WIDTH_SHRINK_MM, Baseline, baseline_point_key
 from .calibrator import RECENT_KEYS, Calibrator
 from .curve import POOL_NODES, SIGMA_FLOOR, Curve, indicator_vector
-from .key import CURVE_PATHS, calibration_key, source_files, source_hash
+from .key import CURVE_MODULES, calibration_key, source_files, source_hash
 from .settings import (CLEARANCE_INDICATORS, EXACT_RIG, GAIN_PRIOR, MIN_WIDTH_MM, NUISANCES,
                        WIDTH_OFFSETS_MM, CalibrationSettings, Nuisance, OperatingPoint)
 from .simulate import (NUISANCE_WINDOWS, make_curve, record_indicators, simulate_windows,
                        window_indicators)
 from .surface import WIDTH_STEP_MM, Surface
 
-__all__ = ["CLEARANCE_INDICATORS", "CURVE_PATHS", "EXACT_RIG", "GAIN_PRIOR", "MIN_WIDTH_MM",
+__all__ = ["CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "GAIN_PRIOR", "MIN_WIDTH_MM",
            "NUISANCES", "NUISANCE_WINDOWS", "POOL_NODES", "RECENT_KEYS", "SIGMA_FLOOR",
            "WIDTH_OFFSETS_MM", "WIDTH_SHRINK_MM", "WIDTH_STEP_MM", "Baseline",
            "CalibrationSettings", "Calibrator", "Curve", "Nuisance", "OperatingPoint", "Surface",

@@ -17,7 +17,7 @@ from ...defaults import WINDOW_S
 from ...limits import LIMITS
 from ...physics.bearing import Bearing
 from ...physics.model import Operating, Structure
-from .. import diagnostics as dg
+from ..diagnostics_config import DiagnosticsConfig
 
 CLEARANCE_INDICATORS: tuple[str, ...] = ("rms", "kurtosis", "crest_factor", "entropy",
                                          "centroid_hz")
@@ -58,7 +58,7 @@ class OperatingPoint:
     channel: int = 1
     window_s: float = WINDOW_S
     structure: Structure = Structure()
-    config: dg.DiagnosticsConfig = dg.DiagnosticsConfig()
+    config: DiagnosticsConfig = DiagnosticsConfig()
 
     def __post_init__(self) -> None:
         Operating(rpm=self.rpm, load_n=self.load_n, defect_width_mm=self.defect_width_mm,

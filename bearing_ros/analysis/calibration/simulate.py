@@ -13,7 +13,9 @@ import math
 import numpy as np
 
 from ...physics.model import make_model
-from .. import diagnostics as dg
+from ..diagnostics_config import DiagnosticsConfig
+from ..indicators import Moments, indicators
+from ..spectra import amplitude_spectrum
 from .curve import Curve, indicator_vector
 from .settings import CLEARANCE_INDICATORS, CalibrationSettings, OperatingPoint
 
@@ -63,15 +65,15 @@ def make_curve(point: OperatingPoint, condition: str, settings: CalibrationSetti
 
 
 def window_indicators(x: np.ndarray, fs_hz: float,
-                      config: dg.DiagnosticsConfig) -> dict[str, float]:
+                      config: DiagnosticsConfig) -> dict[str, float]:
     """The indicators of one window, as :func:`~bearing_ros.analysis.diagnostics.analyze`
     computes them."""
-    return dg.indicators(dg.Moments.of(x), dg.amplitude_spectrum(x, fs_hz, config.segment_s),
-                         config.centroid_band_hz)
+    return indicators(Moments.of(x), amplitude_spectrum(x, fs_hz, config.segment_s),
+                      config.centroid_band_hz)
 
 
 def record_indicators(x: np.ndarray, fs_hz: float, window_s: float,
-                      config: dg.DiagnosticsConfig) -> dict[str, float]:
+                      config: DiagnosticsConfig) -> dict[str, float]:
     """Indicators of a record as the calibration sees them: the mean over back-to-back windows
     of ``window_s`` (``rms`` averaged as its logarithm)."""
     n = int(round(window_s * fs_hz))
