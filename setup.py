@@ -1,12 +1,29 @@
 """Build script for bearing_ros: an ament_python ROS 2 package that also installs with pip."""
 
+import ast
 import sys
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "bearing_ros"
-NODES = ("simulator", "monitor", "recorder", "player")
+HERE = Path(__file__).resolve().parent
+
+
+def node_names() -> tuple[str, ...]:
+    """``NODES`` of bearing_ros/nodes/__init__.py, its one home, read as source: setup.py runs
+    before the package (or its dependencies) can be imported, in a pip build, an editable
+    install and a colcon build alike."""
+    tree = ast.parse((HERE / PACKAGE / "nodes" / "__init__.py").read_text())
+    for node in tree.body:
+        if (isinstance(node, ast.Assign) and len(node.targets) == 1
+                and isinstance(node.targets[0], ast.Name) and node.targets[0].id == "NODES"):
+            return tuple(ast.literal_eval(node.value))
+    raise RuntimeError(f"no NODES = (...) in {PACKAGE}/nodes/__init__.py")
+
+
+NODES = node_names()
 
 # A colcon build runs setup.py develop/install and puts these into lib/bearing_ros for
 # `ros2 run bearing_ros <node>`. A pip wheel gets only `bearing-ros` (its `run` subcommand starts

@@ -149,14 +149,12 @@ def test_qos_rules() -> None:
 
 def test_launch_file_names_the_installed_executables() -> None:
     """launch_ros is not on PyPI: the file is checked as source (it parses, and names only
-    executables that setup.py installs)."""
+    executables of NODES, which setup.py installs: test_packaging.py)."""
     tree = ast.parse((REPO / "launch" / "bearing_monitor.launch.py").read_text())
     executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
                    for kw in node.keywords if kw.arg == "executable"}
     assert executables == {"simulator", "monitor", "recorder"}
     assert executables <= set(nodes.NODES)
-    setup = (REPO / "setup.py").read_text()
-    assert all(f'"{name}"' in setup for name in nodes.NODES)
     text = (REPO / "launch" / "bearing_monitor.launch.py").read_text()
     assert '"simulator.yaml"' in text and '"monitor.yaml"' in text
 
