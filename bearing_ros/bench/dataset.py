@@ -47,6 +47,7 @@ from ..dataset.engine import build, connect
 from ..dataset.plan import plan
 from ..dataset.shard import record_model, run_shard
 from ..dataset.spec import QUANTITIES, Spec, parse_spec
+from ..defaults import FS_HZ
 from ..physics.bearing import get_bearing
 
 SPEEDS = (1200.0, 1500.0, 1800.0)
@@ -57,7 +58,7 @@ MEMORY_DURATION_S = 0.02
 
 def bench_spec(records: int, **changes: Any) -> Spec:
     """The benchmark's spec (see the module docstring)."""
-    data = {"records": records, "duration_s": 1.0, "fs_hz": 25600, "seed": 1,
+    data = {"records": records, "duration_s": 1.0, "fs_hz": FS_HZ, "seed": 1,
             "conditions": ["normal", "outer", "inner"], "rpm": {"choice": list(SPEEDS)},
             "load_n": [800, 3200], "clearance_um": [0, 60], "noise_rms": [0.05, 0.5],
             "sensor_gain": [0.9, 1.1], "shard_records": 64, **changes}

@@ -27,6 +27,7 @@ from typing import Sequence
 import numpy as np
 
 from ..analysis.diagnostics import RollingAnalyzer, analyze
+from ..defaults import FS_HZ, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.batch import case_seed, simulate_batch
 from ..physics.integrator import simulate
@@ -45,8 +46,8 @@ RAMPS = ((900.0, 1800.0), (1800.0, 900.0))
 """(from, to) rpm of the run-ups and coast-downs: a factor 2 over :data:`RAMP_DURATION_S`."""
 SETTLE_S = 0.55
 SEED = 1313
-FS_HZ = 25600.0
-WINDOW_S, HOP_S = 1.0, 0.5
+DIAG_HOP_S = 0.5
+"""Hop of the 1 s windows judged, s: twice the monitor's, half as many windows to judge."""
 RACES = ("outer", "inner")
 
 
@@ -73,7 +74,7 @@ def _judge(kind: str, condition: str, rpm: tuple[float, float], load_n: float,
     shaft = None if speed_rpm is None else speed_rpm / 60.0
     nominal = 0.5 * (rpm[0] + rpm[1])
     whole = analyze(x, FS_HZ, bearing, nominal, shaft_hz=shaft)
-    analyzer = RollingAnalyzer(FS_HZ, bearing, nominal, window_s=WINDOW_S, hop_s=HOP_S)
+    analyzer = RollingAnalyzer(FS_HZ, bearing, nominal, window_s=WINDOW_S, hop_s=DIAG_HOP_S)
     windows = analyzer.push(x, shaft_hz=shaft)
     return Judged(kind, condition, rpm, load_n, clearance_um, whole.decision.fault,
                   tuple(a.decision.fault for a in windows))

@@ -32,9 +32,9 @@ import time
 
 import numpy as np
 
+from ..defaults import CHUNK_S, FS_HZ
 from ..physics.model import CONDITIONS, Operating, make_model
 
-FS_HZ = 25600.0
 RTF_DURATION_S = 1.0
 REPEATS = 3
 RAMP_PROFILE = "0:900,1:1800"
@@ -48,7 +48,7 @@ BATCH_REPEATS = 2
 FIRST_CHUNK = ("import time, sys; t0 = float(sys.argv[1]);"
                "from bearing_ros.physics.integrator import StreamingSimulator;"
                "from bearing_ros.physics.model import make_model;"
-               "StreamingSimulator(make_model()).next(2560);"
+               f"StreamingSimulator(make_model()).next({round(FS_HZ * CHUNK_S)});"
                "print(time.time() - t0)")
 
 

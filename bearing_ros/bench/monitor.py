@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 import numpy as np
 
 from ..analysis.calibration import Calibrator
+from ..defaults import CHUNK_S, FS_HZ, HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 from ..physics.rig import noise_generator, sensor_output
@@ -50,7 +51,6 @@ GRID_NOISE_RMS = 0.5
 GRID_DURATION_S = 2.0
 GRID_SETTLE_S = 0.55
 GRID_SEED = 777
-BENCH_FS_HZ = 25600.0
 EXPECTED_FAULT = {"normal": "none", "outer": "outer", "inner": "inner"}
 BENCH_CONDITIONS = tuple(EXPECTED_FAULT)
 """The conditions of the monitor's grid (those with an expected call above)."""
@@ -87,7 +87,7 @@ def evaluate_point(bearing: Bearing, calibrator: Calibrator, rpm: float, load_n:
                    conditions: Sequence[str],
                    clearances_um: Sequence[float], *, noise_rms: float = GRID_NOISE_RMS,
                    duration_s: float = GRID_DURATION_S, settle_s: float = GRID_SETTLE_S,
-                   seed: int = GRID_SEED, fs_hz: float = BENCH_FS_HZ,
+                   seed: int = GRID_SEED, fs_hz: float = FS_HZ,
                    record_noise_rms: float | None = None, cage_slip: float = 0.0,
                    defect_width_mm: float = Operating.defect_width_mm) -> list[CaseResult]:
     """Simulate and judge every condition x clearance at one speed and load (Y axis).
@@ -165,10 +165,10 @@ def run_chunk_bench(bearing: Bearing, x: np.ndarray) -> dict[str, object]:
     ``x`` (Y axis, m/s^2, :data:`CHUNK_BENCH_S` long), measured alternately."""
     from ..analysis.diagnostics import RollingAnalyzer
 
-    small = int(0.1 * BENCH_FS_HZ)
+    small = int(round(CHUNK_S * FS_HZ))
 
     def push(chunk: int) -> float:
-        analyzer = RollingAnalyzer(BENCH_FS_HZ, bearing, Operating.rpm)
+        analyzer = RollingAnalyzer(FS_HZ, bearing, Operating.rpm)
         t = time.perf_counter()
         for i in range(0, x.size, chunk):
             analyzer.push(x[i:i + chunk], first_sample=i)
@@ -178,9 +178,9 @@ def run_chunk_bench(bearing: Bearing, x: np.ndarray) -> dict[str, object]:
     for _ in range(CHUNK_BENCH_REPEATS):
         for chunk in best:
             best[chunk] = min(best[chunk], push(chunk))
-    duration = x.size / BENCH_FS_HZ
+    duration = x.size / FS_HZ
     return {"chunk_bench_s": duration,
-            "analysis_s_per_s_chunks_0.1s": best[small] / duration,
+            f"analysis_s_per_s_chunks_{CHUNK_S:g}s": best[small] / duration,
             f"analysis_s_per_s_one_{duration:g}s_chunk": best[x.size] / duration,
             "one_chunk_vs_small_chunks": best[x.size] / best[small]}
 
@@ -191,10 +191,10 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
     from ..physics.integrator import simulate
 
     rpm, load = Operating.rpm, Operating.load_n
-    hop_s, window_s = 0.25, 1.0
+    hop_s, window_s = HOP_S, WINDOW_S
     x = simulate(make_model(bearing, Operating(condition="outer")), window_s + 2.0,
-                 BENCH_FS_HZ, noise_rms=GRID_NOISE_RMS, seed=1)[1]
-    monitor = RollingMonitor(BENCH_FS_HZ, bearing, rpm, load, window_s, hop_s,
+                 FS_HZ, noise_rms=GRID_NOISE_RMS, seed=1)[1]
+    monitor = RollingMonitor(FS_HZ, bearing, rpm, load, window_s, hop_s,
                              noise_rms=GRID_NOISE_RMS, calibrator=calibrator)
     t0 = time.perf_counter()
     monitor.prepare(("normal", "outer"))
@@ -216,11 +216,11 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
         "update_ms_max": times_ms[-1],
         "target_ms": 5.0,
         "updates": updates,
-        "window_s": window_s, "hop_s": hop_s, "fs_hz": BENCH_FS_HZ,
+        "window_s": window_s, "hop_s": hop_s, "fs_hz": FS_HZ,
         "calibration_s": calibration_s,
         "fault": reports[0].fault, "clearance_um": reports[0].clearance_um,
         **run_chunk_bench(bearing, simulate(make_model(bearing, Operating(condition="outer")),
-                                            CHUNK_BENCH_S, BENCH_FS_HZ,
+                                            CHUNK_BENCH_S, FS_HZ,
                                             noise_rms=GRID_NOISE_RMS, seed=2)[1]),
         "load_average_1min": os.getloadavg()[0],
     }
@@ -361,8 +361,8 @@ def run_mismatch(bearing: Bearing, calibrator: Calibrator,
     bases = [(c, BASELINE_CLEARANCE_UM, n) for c in MISMATCH_CONDITIONS
              for n in range(len(truths))]
     models = [_truth_model(bearing, c, k, truths[n][1]) for c, k, n in plan + bases]
-    settle = int(round(GRID_SETTLE_S * BENCH_FS_HZ))
-    clean = simulate_batch(models, GRID_DURATION_S + settle / BENCH_FS_HZ, BENCH_FS_HZ,
+    settle = int(round(GRID_SETTLE_S * FS_HZ))
+    clean = simulate_batch(models, GRID_DURATION_S + settle / FS_HZ, FS_HZ,
                            seed=MISMATCH_SEED)[:, 1, settle:]
     rng = noise_generator(MISMATCH_SEED)
     records = [sensor_output(a, truths[n][1]["sensor_gain"], GRID_NOISE_RMS, rng)
@@ -370,7 +370,7 @@ def run_mismatch(bearing: Bearing, calibrator: Calibrator,
     simulated_s = time.perf_counter() - t0
 
     def judge(x: np.ndarray, **kwargs):
-        return assess_record(x, BENCH_FS_HZ, bearing, Operating.rpm, Operating.load_n,
+        return assess_record(x, FS_HZ, bearing, Operating.rpm, Operating.load_n,
                              noise_rms=GRID_NOISE_RMS, calibrator=calibrator, **kwargs)[1]
 
     baselines: dict[tuple[str, int], Baseline | None] = {}

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ..defaults import CHUNK_S, FS_HZ
 from ..io.mcap import COMPRESSIONS, ChunkPolicy, McapLog, McapLogWriter, QosProfile, log_files
 from ..io.mcap.vibration import iter_vibration
 from ..io.stream import StreamMeta, layout_dims
@@ -145,7 +146,7 @@ def _vibration_messages(seconds: float, noise_rms: float) -> tuple[bytes, list[b
     from rclpy.serialization import serialize_message
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
-    fs, chunk_s = 25600.0, 0.1
+    fs, chunk_s = FS_HZ, CHUNK_S
     n = int(fs * chunk_s)
     sim = StreamingSimulator(make_model("6206", Operating()), fs_hz=fs, noise_rms=noise_rms,
                              seed=1)

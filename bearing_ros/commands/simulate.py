@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..defaults import FS_HZ
 from ..io.records import WRITE_SUFFIXES, write_record
 from ..physics.model import make_model
 from ..physics.rig import noise_generator, sensor_output
@@ -24,7 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_operating_arguments(p)
     add_limited_argument(p, "duration_s", 2.0)
     add_limited_argument(p, "settle_s", 0.0)
-    add_limited_argument(p, "fs_hz", 25600.0, option="--fs", help_text="sample rate")
+    add_limited_argument(p, "fs_hz", FS_HZ, option="--fs", help_text="sample rate")
     add_limited_argument(p, "seed", help_text="seed of noise and cage slip (default and -1: "
                          "fresh entropy)")
     noise = p.add_mutually_exclusive_group()

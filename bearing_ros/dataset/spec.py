@@ -38,6 +38,7 @@ from typing import Any, Mapping
 import yaml
 
 from ..analysis.diagnostics import DiagnosticsConfig, min_duration_s
+from ..defaults import FS_HZ
 from ..physics.bearing import BearingError, fault_frequencies, get_bearing
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.model import CONDITIONS, OPERATING_LIMITS, Operating, Structure
@@ -62,8 +63,9 @@ DEFAULT_SETTLE_S = 0.05
 7 kHz) decays by e in 2.3 ms, so this is over 20 time constants."""
 DEFAULT_BEARING = "6206"
 DEFAULT_LICENSE = "CC-BY-4.0"
-SHARD_SAMPLES = 64 * 25600
-"""Samples per channel a shard holds by default (64 one-second records at 25.6 kHz)."""
+SHARD_SAMPLES = 64 * round(FS_HZ)
+"""Samples per channel a shard holds by default (64 one-second records at the default
+sample rate)."""
 BLOCK_RECORDS = 16
 """Default shard sizes are a multiple of this (the batch integrator's lock-step lanes)."""
 MAX_RECORDS = 10_000_000

@@ -55,6 +55,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from ..analysis.calibration import CalibrationSettings
+from ..defaults import CHUNK_S
 from ..io.stream import (META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH, VIBRATION_TOPIC, StreamMeta,
                          layout_dims, speed_layout_dims)
 from ..physics.bearing import Bearing
@@ -68,7 +69,7 @@ from .common import (BEARING_FILE_SPEC, BEARING_SPEC, SET_CLEARANCE_TOPIC, STRUC
 from .stream_specs import FS_SPEC, NOISE_SPEC, SIMULATOR_DEFAULTS
 
 _OPERATING = Operating()
-STREAM_DEFAULTS = {"chunk_s": 0.1, "seed": -1, "realtime": True}
+STREAM_DEFAULTS = {"chunk_s": CHUNK_S, "seed": -1, "realtime": True}
 RAMP_DEFAULT_S = float(inspect.signature(StreamingSimulator.set_operating)
                        .parameters["rpm_ramp_s"].default)
 """The integrator's own default ramp (0: a new speed at once)."""
