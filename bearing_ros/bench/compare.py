@@ -1,7 +1,10 @@
 """Two source trees' benchmark figures, measured alternately in one run on one machine.
 
-    python -m bearing_ros.bench.compare --base /work/base [--new DIR] [--rounds 3] \
+    python -m bearing_ros.bench.compare --base OTHER_TREE [--new DIR] [--rounds 3] \
         [--command "bench --json"] [--json]
+
+``--base`` (required) is the other checkout of the package, e.g. a ``git worktree add`` of the
+commit to compare against: the directory that holds its ``bearing_ros/cli.py``.
 
 Runs ``python -m bearing_ros.cli <command>`` (a command that prints one JSON object of figures
 as its last line) with ``PYTHONPATH`` set to each tree in turn, interleaved base, new, base,
@@ -112,7 +115,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m bearing_ros.bench.compare",
         description="Run two source trees' benchmark alternately; print medians and ratios.")
-    parser.add_argument("--base", required=True, type=Path, help="the tree to compare against")
+    parser.add_argument("--base", required=True, type=Path, metavar="OTHER_TREE",
+                        help="the source tree to compare against: another checkout of "
+                             "bearing_ros (e.g. a git worktree of the base commit), the "
+                             "directory holding its bearing_ros/cli.py")
     parser.add_argument("--new", type=Path, default=THIS_TREE,
                         help=f"the tree under test (default {THIS_TREE})")
     parser.add_argument("--rounds", type=int, default=3, help="timed runs of each tree (3)")
