@@ -1,7 +1,12 @@
 """``bearing-ros``: the package's command line.
 
 Each subcommand lives in ``bearing_ros/commands/<name>.py`` and exposes ``register(subparsers)``,
-which adds its parser and sets ``func(args) -> int``. :func:`main` is the one top-level handler:
+which adds its parser and sets ``func(args) -> int``. A command module imports at its top only
+what its parser needs (the shared ranges and defaults, the facts its help states) and its cores
+inside the function that runs it; :func:`main` builds only the parser of the command given
+(every parser for ``bearing-ros --help`` or a mistyped command). So ``--help``, ``COMMAND --help``
+and ``info`` load neither numba nor ROS, Dask, pyarrow or matplotlib
+(test/test_cli_imports.py). :func:`main` is the one top-level handler:
 
 - an error the user can fix (bad values, unreadable files, ROS refusing its arguments;
   :func:`bearing_ros.errors.expected`) is one line on stderr, exit status 2, as is a bad option
@@ -43,14 +48,22 @@ class Parser(argparse.ArgumentParser):
         self.exit(EXIT_ERROR, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def command_module(name: str) -> str | None:
+    """The module of command ``name`` (``bench-monitor``: ``bench_monitor``), None for none."""
+    module = name.replace("-", "_")
+    return module if module in COMMANDS and "_" not in name else None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The command line's parser, with every command's parser or only that of the command module
+    ``only`` (importing only that module)."""
     parser = Parser(prog="bearing-ros",
                     description="Rolling-bearing vibration simulator and condition monitor.",
                     epilog="Start with: bearing-ros demo. Each command's options, with their "
                            "ranges and defaults: bearing-ros COMMAND --help; node parameters: "
                            "bearing-ros run --help.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for name in COMMANDS:
+    for name in COMMANDS if only is None else (only,):
         importlib.import_module(f"bearing_ros.commands.{name}").register(sub)
     return parser
 
@@ -58,9 +71,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, raise_terminated)
     prog = "bearing-ros"
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
         try:
-            args = build_parser().parse_args(argv)
+            args = build_parser(command_module(argv[0]) if argv else None).parse_args(argv)
         except SystemExit as exc:  # --help, or a bad option (one line printed)
             return exc.code if isinstance(exc.code, int) else EXIT_ERROR
         prog = f"bearing-ros {args.command}"

@@ -17,9 +17,9 @@ from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.study.figures import FIGURES
-from bearing_ros.study.sweep import (PAPER_CONDITIONS, QUICK_AXES, TRACKED, Grid, columns,
-                                     indicator_ranking, other_definitions, parse_axis,
-                                     parse_conditions, run_sweep, spearman_summary, sweep_config)
+from bearing_ros.study.grid import PAPER_CONDITIONS, QUICK_AXES, Grid, parse_axis, parse_conditions
+from bearing_ros.study.sweep import (TRACKED, columns, indicator_ranking, other_definitions,
+                                     run_sweep, spearman_summary, sweep_config)
 
 # --- grid ---------------------------------------------------------------------------------------
 

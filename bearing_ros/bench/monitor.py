@@ -32,14 +32,13 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-from ..analysis.calibration import Calibrator
 from ..defaults import CHUNK_S, FS_HZ, HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 from ..physics.rig import noise_generator, sensor_output
 
 if TYPE_CHECKING:
-    from ..analysis.calibration import Baseline
+    from ..analysis.calibration import Baseline, Calibrator
     from ..analysis.estimator import HealthReport
 
 GRID_RPM = (1500.0, 1800.0)

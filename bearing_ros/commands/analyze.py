@@ -21,12 +21,8 @@ import json
 import math
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..analysis.calibration import Baseline, Calibrator
-from ..analysis.diagnostics import FAULT_FAMILY, Analysis
-from ..analysis.estimator import HealthReport
-from ..analysis.offline import Options, Settings, analyze_file, analyze_log
-from ..analysis.stream_monitor import Update
 from ..io.records import SUFFIXES, UNITS
 from ..io.stream import CHANNELS
 from ..limits import ANALYSED_RPM
@@ -34,6 +30,13 @@ from ..physics.model import Operating
 from .common import (add_bearing_arguments, add_calibration_arguments, add_limited_argument,
                      add_structure_argument, bearing_from_args, calibrator_from_args,
                      kept_baseline, rig_from_args)
+
+if TYPE_CHECKING:  # the analysis loads when the command runs
+    from ..analysis.calibration import Baseline, Calibrator
+    from ..analysis.diagnostics import Analysis
+    from ..analysis.estimator import HealthReport
+    from ..analysis.offline import Options, Settings
+    from ..analysis.stream_monitor import Update
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -93,6 +96,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def text_report(report: HealthReport, settings: Settings, analysis: Analysis | None) -> str:
+    from ..analysis.diagnostics import FAULT_FAMILY
+
     f = report.features
     tracked = analysis is not None and analysis.order_tracked
     speed = "mean of the speed channel" if tracked else "measured shaft"
@@ -127,6 +132,8 @@ def text_report(report: HealthReport, settings: Settings, analysis: Analysis | N
 
 def options_from(args: argparse.Namespace) -> Options:
     """The :class:`~bearing_ros.analysis.offline.Options` of the command line."""
+    from ..analysis.offline import Options
+
     return Options(bearing=bearing_from_args(args), fs_hz=args.fs, rpm=args.rpm,
                    load_n=args.load_n, noise_rms=args.noise_rms,
                    defect_width_mm=args.defect_width_mm, defect_depth_mm=args.defect_depth_mm,
@@ -161,6 +168,8 @@ def baseline_from(args: argparse.Namespace, options: Options,
             options, a clearance with a saved baseline, an unreadable or broken file, or a
             baseline the model refuses (one line).
     """
+    from ..analysis.offline import analyze_file, analyze_log
+
     given = [o for o, v in (("--baseline-clearance-um", args.baseline_clearance_um),
                             ("--baseline-iso-class", args.baseline_iso_class)) if v is not None]
     if args.baseline is None:
@@ -195,6 +204,8 @@ def baseline_from(args: argparse.Namespace, options: Options,
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..analysis.offline import analyze_file, analyze_log
+
     options, calibrator = options_from(args), calibrator_from_args(args)
     baseline = baseline_from(args, options, calibrator)
     log = None

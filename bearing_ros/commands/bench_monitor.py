@@ -6,9 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..bench.diagnosis import run_diagnosis_grid, table
-from ..bench.monitor import GRID_NOISE_RMS, run_grid, run_mismatch, run_update_bench
-from ..physics.bearing import get_bearing
+from ..bench.monitor import GRID_NOISE_RMS
 from ..physics.model import Operating
 from .common import add_calibration_arguments, add_limited_argument, calibrator_from_args
 
@@ -52,6 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..bench.diagnosis import run_diagnosis_grid, table  # numba
+    from ..bench.monitor import run_grid, run_mismatch, run_update_bench
+    from ..physics.bearing import get_bearing
+
     if args.updates < 1:
         raise ValueError(f"--updates must be at least 1, got {args.updates}")
     bearing = get_bearing("6206")

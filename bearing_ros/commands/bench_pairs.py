@@ -8,7 +8,6 @@ import json
 import os
 import sys
 
-from ..bench.pairs import defaults, measure, prewarm
 from ..nodes import loopback_env
 
 
@@ -31,6 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..bench.pairs import defaults, measure, prewarm
+
     try:
         counts = [int(x) for x in args.pairs.split(",")]
     except ValueError:

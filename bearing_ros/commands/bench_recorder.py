@@ -9,7 +9,6 @@ import json
 import sys
 from pathlib import Path
 
-from ..bench.recorder import compression_table, soak
 from ..nodes import loopback_env
 
 
@@ -35,6 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..bench.recorder import compression_table, soak  # numba
+
     if args.compression:
         rows = compression_table()
         if args.json:

@@ -1,18 +1,24 @@
-"""Arguments shared by several subcommands."""
+"""Arguments shared by several subcommands.
+
+Each helper imports the cores it needs when it is called, so that a command's parser loads only
+what its own options need (``bearing-ros COMMAND --help`` stays quick; see :mod:`bearing_ros.cli`).
+"""
 
 from __future__ import annotations
 
 import argparse
 from dataclasses import fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-from ..analysis.calibration import EXACT_RIG, Baseline, CalibrationSettings, Calibrator
 from ..analysis.store import MEMORY_ONLY, default_cache_dir, open_store
 from ..limits import LIMITS, Limit
-from ..physics.bearing import Bearing, get_bearing, load_bearing_file
-from ..physics.model import CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS, Operating
-from ..physics.rig import RIG_KEYS, Rig, load_rig_file
+
+if TYPE_CHECKING:
+    from ..analysis.calibration import Baseline, Calibrator
+    from ..physics.bearing import Bearing
+    from ..physics.model import Operating
+    from ..physics.rig import Rig
 
 
 def limited(limit: Limit) -> Callable[[str], float]:
@@ -46,17 +52,16 @@ def add_limited_argument(parser: argparse.ArgumentParser, name: str, default: An
                         default=default, help=text)
 
 
-CHOICES = {"condition": CONDITIONS, "defect_profile": DEFECT_PROFILES}
-"""The :class:`Operating` fields that are a choice, not a number."""
-
-
 def add_operating_arguments(parser: argparse.ArgumentParser, *names: str) -> None:
     """Options ``--rpm``, ``--load-n``, ... for the named :class:`Operating` fields (all by
     default), with the dataclass's defaults and the shared table's ranges."""
+    from ..physics.model import CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS, Operating
+
+    choices = {"condition": CONDITIONS, "defect_profile": DEFECT_PROFILES}  # not numbers
     for name in names or tuple(OPERATING_DESCRIPTIONS):
-        if name in CHOICES:
+        if name in choices:
             parser.add_argument("--" + name.replace("_", "-"), default=getattr(Operating, name),
-                                choices=CHOICES[name],
+                                choices=choices[name],
                                 help=f"{OPERATING_DESCRIPTIONS[name]} (default %(default)s)")
         else:
             add_limited_argument(parser, name, getattr(Operating, name))
@@ -64,6 +69,8 @@ def add_operating_arguments(parser: argparse.ArgumentParser, *names: str) -> Non
 
 def operating_from_args(args: argparse.Namespace) -> Operating:
     """The :class:`Operating` of the options :func:`add_operating_arguments` added."""
+    from ..physics.model import Operating
+
     return Operating(**{f.name: getattr(args, f.name) for f in fields(Operating)
                         if hasattr(args, f.name)})
 
@@ -90,6 +97,8 @@ def add_bearing_arguments(parser: argparse.ArgumentParser, default: str | None =
 
 def bearing_from_args(args: argparse.Namespace) -> Bearing | None:
     """The bearing of :func:`add_bearing_arguments` (None when not given and no default)."""
+    from ..physics.bearing import get_bearing, load_bearing_file
+
     if args.bearing_file:
         return load_bearing_file(args.bearing_file, args.bearing)
     name = args.bearing or args.bearing_default
@@ -99,12 +108,16 @@ def bearing_from_args(args: argparse.Namespace) -> Bearing | None:
 def add_structure_argument(parser: argparse.ArgumentParser, role: str) -> None:
     """``--structure-file YAML``: the rig (:mod:`bearing_ros.physics.rig`); ``role`` says what
     it is to this command."""
+    from ..physics.rig import RIG_KEYS
+
     parser.add_argument("--structure-file", metavar="YAML",
                         help=f"{role}: YAML mapping of any of {', '.join(RIG_KEYS)}")
 
 
 def rig_from_args(args: argparse.Namespace) -> Rig:
     """The rig of ``--structure-file`` (the default rig without it)."""
+    from ..physics.rig import load_rig_file
+
     return load_rig_file(args.structure_file)
 
 
@@ -128,6 +141,8 @@ def kept_baseline(path: Path) -> Baseline:
     Raises:
         ValueError: naming the file, for one that cannot be read or is no baseline.
     """
+    from ..analysis.calibration import Baseline
+
     try:
         return Baseline.load(path)
     except OSError as exc:
@@ -137,5 +152,7 @@ def kept_baseline(path: Path) -> Baseline:
 def calibrator_from_args(args: argparse.Namespace) -> Calibrator:
     """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--calibration-cache`` and
     ``--exact-rig``."""
+    from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
+
     settings = EXACT_RIG if args.exact_rig else CalibrationSettings()
     return Calibrator(settings, store=open_store(args.calibration_cache))

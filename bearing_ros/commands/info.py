@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..physics.bearing import ball_stiffness, clearance_table, defect_depth, fault_frequencies
 from .common import add_bearing_arguments, add_operating_arguments, bearing_from_args
 
 
@@ -18,6 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..physics.bearing import ball_stiffness, clearance_table, defect_depth, fault_frequencies
+
     bearing = bearing_from_args(args)
     freqs = fault_frequencies(bearing, args.rpm)
     info = {

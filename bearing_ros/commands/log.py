@@ -18,13 +18,15 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
-from ..analysis.offline import LogAnalysis, Options, analyze_log
-from ..io.mcap import COMPRESSIONS, ChunkPolicy
-from ..io.mcap.inspect import LogSummary, summarize_log
-from ..io.mcap.recover import Recovery, recover
+from ..io.mcap import COMPRESSIONS
 from .common import add_calibration_arguments, calibrator_from_args, kept_baseline
+
+if TYPE_CHECKING:  # the readers and the analysis load when a verb runs
+    from ..analysis.offline import LogAnalysis
+    from ..io.mcap.inspect import LogSummary
+    from ..io.mcap.recover import Recovery
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -163,6 +165,8 @@ def info_text(summary: LogSummary) -> str:
 
 
 def run_info(args: argparse.Namespace) -> int:
+    from ..io.mcap.inspect import summarize_log
+
     summary = summarize_log(args.log)
     print(json.dumps(info_dict(summary)) if args.json else info_text(summary))
     return 0
@@ -187,6 +191,9 @@ def recovery_text(result: Recovery) -> str:
 
 
 def run_recover(args: argparse.Namespace) -> int:
+    from ..io.mcap import ChunkPolicy
+    from ..io.mcap.recover import recover
+
     result = recover(args.log, args.output, ChunkPolicy(compression=args.compression),
                      overwrite=args.overwrite)
     if args.json:
@@ -213,6 +220,8 @@ def plot_title(log: LogAnalysis, path: Path) -> str:
 def run_plot(args: argparse.Namespace) -> int:
     if args.output.suffix.lower() != ".png":
         raise ValueError(f"-o {args.output}: the figure is a PNG; give NAME.png")
+    from ..analysis.offline import Options, analyze_log
+
     baseline = None if args.baseline is None else kept_baseline(args.baseline)
     log = analyze_log(args.log, Options(), calibrator_from_args(args), baseline=baseline)
     from ..study.log_plot import log_figure  # matplotlib only when drawing

@@ -6,17 +6,15 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
-
-import numpy as np
+from typing import TYPE_CHECKING
 
 from ..defaults import FS_HZ
-from ..io.records import WRITE_SUFFIXES, write_record
-from ..physics.model import make_model
-from ..physics.rig import noise_generator, sensor_output
-from ..physics.speed import SpeedProfile
 from .common import (add_bearing_arguments, add_limited_argument, add_operating_arguments,
                      add_structure_argument, bearing_from_args, operating_from_args,
                      rig_from_args)
+
+if TYPE_CHECKING:
+    from ..physics.speed import SpeedProfile
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def profile_argument(text: str) -> SpeedProfile:
     """An argparse ``type``: :meth:`SpeedProfile.parse` with its one-line refusal."""
+    from ..physics.speed import SpeedProfile
+
     try:
         return SpeedProfile.parse(text)
     except ValueError as exc:
@@ -55,8 +55,14 @@ def profile_argument(text: str) -> SpeedProfile:
 
 
 def run(args: argparse.Namespace) -> int:
-    # numba loads here, not at import: every bearing-ros command imports this module for --help.
+    # numba loads here, not at import (bearing-ros --help imports this module)
+    import numpy as np
+
+    from ..io.records import WRITE_SUFFIXES, write_record
     from ..physics.integrator import simulate
+    from ..physics.model import make_model
+    from ..physics.rig import noise_generator, sensor_output
+    from ..physics.speed import SpeedProfile
 
     out = Path(args.output)
     if out.suffix.lower() not in WRITE_SUFFIXES:

@@ -13,9 +13,8 @@ import time
 from pathlib import Path
 
 from ..limits import LIMITS
-from ..study.sweep import (DEFAULT_AXES, DEFAULT_DURATION_S, DEFAULT_SETTLE_S, QUICK_AXES,
-                           QUICK_DURATION_S, QUICK_SETTLE_S, Grid, check_duration,
-                           indicator_ranking, run_sweep, summary_document, write_csv, write_summary)
+from ..study.grid import (DEFAULT_AXES, DEFAULT_DURATION_S, DEFAULT_SETTLE_S, QUICK_AXES,
+                          QUICK_DURATION_S, QUICK_SETTLE_S, Grid)
 from .common import add_bearing_arguments, bearing_from_args, limited
 
 CSV_NAME, SUMMARY_NAME = "sweep.csv", "summary.json"
@@ -63,6 +62,9 @@ class ProgressBar:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..study.sweep import (check_duration, indicator_ranking, run_sweep, summary_document,
+                               write_csv, write_summary)
+
     axes = QUICK_AXES if args.quick else DEFAULT_AXES
     grid = Grid.parse({k: axes[k] if getattr(args, k) is None else getattr(args, k)
                        for k in DEFAULT_AXES})

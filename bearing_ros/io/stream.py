@@ -41,12 +41,13 @@ import json
 import math
 import re
 from dataclasses import asdict, dataclass, field
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
-from ..physics.bearing import Bearing, bearing_from_mapping, catalogue, get_bearing
-from ..physics.model import Operating
+if TYPE_CHECKING:  # the physics loads when a metadata's bearing or operating point is asked for
+    from ..physics.bearing import Bearing
+    from ..physics.model import Operating
 
 VIBRATION_TOPIC = "vibration"
 META_TOPIC = "vibration/meta"
@@ -252,6 +253,8 @@ class StreamMeta:
     def bearing_model(self) -> Bearing:
         """The :class:`Bearing` the metadata describes: the catalogue's own object when the
         geometry is the catalogue entry's (so that it compares equal, bit for bit)."""
+        from ..physics.bearing import bearing_from_mapping, catalogue, get_bearing
+
         name = str(self.bearing.get("name", "stream"))
         if name in catalogue() and get_bearing(name).as_dict_mm() == self.bearing:
             return get_bearing(name)
@@ -259,5 +262,7 @@ class StreamMeta:
 
     def operating_point(self) -> Operating:
         """The :class:`Operating` the metadata describes (unknown fields ignored)."""
+        from ..physics.model import Operating
+
         known = set(Operating.__dataclass_fields__)
         return Operating(**{k: v for k, v in self.operating.items() if k in known})
