@@ -24,23 +24,41 @@ indexed one from a cut or damaged one.
 
 Modules: ``qos``, ``definitions``, ``metadata``, ``writer``, ``bag``, ``reader``, ``cdr``,
 ``vibration``, ``inspect``, ``recover``. They import the ``mcap`` package, PyYAML, NumPy and
-:mod:`bearing_ros.io.stream`; never rclpy.
+:mod:`bearing_ros.io.stream`; never rclpy. The names below load their module when first used
+(PEP 562), so that ``from bearing_ros.io.mcap import COMPRESSIONS`` (a parser's choices) loads
+neither the ``mcap`` package nor the compressors.
 """
 
-from .cdr import decode_float64_multiarray, decode_string
-from .bag import BagWriter, default_bag_name, log_files, open_writer
-from .definitions import (FLOAT64_MULTIARRAY, STRING, LogError, OutputExists, message_definition,
-                          share_directories, type_description_hash)
-from .qos import QosProfile, dump_qos_profiles, parse_qos_profiles
-from .reader import FileScan, LogMessage, LogTopic, McapLog
-from .vibration import StreamMessage, VibrationChunk, iter_stream, iter_vibration
-from .writer import COMPRESSIONS, ChunkPolicy, McapLogWriter, WriteFailure
+from __future__ import annotations
 
-__all__ = [
-    "COMPRESSIONS", "FLOAT64_MULTIARRAY", "STRING", "BagWriter", "ChunkPolicy", "FileScan",
-    "LogError", "LogMessage", "LogTopic", "McapLog", "McapLogWriter", "OutputExists",
-    "QosProfile", "StreamMessage", "VibrationChunk", "WriteFailure",
-    "decode_float64_multiarray", "decode_string", "default_bag_name", "dump_qos_profiles",
-    "iter_stream", "iter_vibration", "log_files", "message_definition", "open_writer",
-    "parse_qos_profiles", "share_directories", "type_description_hash",
-]
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "cdr": ("decode_float64_multiarray", "decode_string"),
+    "bag": ("BagWriter", "default_bag_name", "log_files", "open_writer"),
+    "definitions": ("COMPRESSIONS", "FLOAT64_MULTIARRAY", "STRING", "LogError", "OutputExists",
+                    "message_definition", "share_directories", "type_description_hash"),
+    "qos": ("QosProfile", "dump_qos_profiles", "parse_qos_profiles"),
+    "reader": ("FileScan", "LogMessage", "LogTopic", "McapLog"),
+    "vibration": ("StreamMessage", "VibrationChunk", "iter_stream", "iter_vibration"),
+    "writer": ("ChunkPolicy", "McapLogWriter", "WriteFailure"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_MODULE_OF)
+
+
+def __getattr__(name: str) -> Any:
+    """A name of :data:`__all__`, or a submodule, imported on first use."""
+    if name in _MODULE_OF:
+        value = getattr(importlib.import_module(f".{_MODULE_OF[name]}", __name__), name)
+    elif name in _EXPORTS or name in ("inspect", "metadata", "recover"):
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

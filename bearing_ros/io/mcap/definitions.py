@@ -1,5 +1,5 @@
 """Message definitions and type hashes of ROS 2 types, from the ``.msg``/``.json`` files rosidl
-installs (no rclpy import), and the log error type.
+installs (no rclpy import), the log error type and the chunk compressions' names.
 """
 
 from __future__ import annotations
@@ -13,6 +13,9 @@ from pathlib import Path
 FLOAT64_MULTIARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 DEFINITION_DELIMITER = "=" * 80 + "\n"
+COMPRESSIONS = {"none": "", "zstd": "zstd", "lz4": "lz4"}
+"""Chunk compression names (as the recorder's ``compression`` parameter takes them) and the MCAP
+chunk ``compression`` field (:mod:`.writer` compresses)."""
 
 
 class LogError(ValueError):

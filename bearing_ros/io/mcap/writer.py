@@ -41,7 +41,8 @@ from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Message, MessageIndex,
                           Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 
-from .definitions import LogError, OutputExists, message_definition, type_description_hash
+from .definitions import (COMPRESSIONS, LogError, OutputExists, message_definition,
+                          type_description_hash)
 from .metadata import (METADATA_VERSION, SERIALIZATION_FORMAT, FileSpan, TopicCount,
                        bag_metadata, dump_metadata)
 from .qos import QosProfile, dump_qos_profiles
@@ -50,9 +51,6 @@ PROFILE = "ros2"
 SCHEMA_ENCODING = "ros2msg"
 MESSAGE_ENCODING = SERIALIZATION_FORMAT
 MAGIC = b"\x89MCAP0\r\n"
-COMPRESSIONS = {"none": "", "zstd": "zstd", "lz4": "lz4"}
-"""Chunk compression names (as the recorder's ``compression`` parameter takes them) and the MCAP
-chunk ``compression`` field."""
 _COMPRESS: dict[str, Callable[[bytes], bytes]] = {
     "": lambda data: data, "zstd": zstandard.compress, "lz4": lz4.frame.compress}
 SUMMARY_MARGIN = 64 * 1024
