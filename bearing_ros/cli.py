@@ -5,8 +5,9 @@ which adds its parser and sets ``func(args) -> int``. A command module imports a
 what its parser needs (the shared ranges and defaults, the facts its help states) and its cores
 inside the function that runs it; :func:`main` builds only the parser of the command given
 (every parser for ``bearing-ros --help`` or a mistyped command). So ``--help``, ``COMMAND --help``
-and ``info`` load neither numba nor ROS, Dask, pyarrow or matplotlib
-(test/test_cli_imports.py). :func:`main` is the one top-level handler:
+and ``info`` load neither numba nor ROS, Dask, pyarrow or matplotlib (but ``run --help``, which
+prints the parameters of the nodes, from the nodes; test/test_cli_imports.py). :func:`main` is the
+one top-level handler:
 
 - an error the user can fix (bad values, unreadable files, ROS refusing its arguments;
   :func:`bearing_ros.errors.expected`) is one line on stderr, exit status 2, as is a bad option
