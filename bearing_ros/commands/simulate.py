@@ -6,16 +6,15 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from ..io.records import WRITE_SUFFIXES, write_record
-from ..physics.model import make_model
-from ..physics.rig import noise_generator, sensor_output
-from ..physics.speed import SpeedProfile
+from ..defaults import FS_HZ
 from .common import (add_bearing_arguments, add_limited_argument, add_operating_arguments,
                      add_structure_argument, bearing_from_args, operating_from_args,
                      rig_from_args)
+
+if TYPE_CHECKING:
+    from ..physics.speed import SpeedProfile
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_operating_arguments(p)
     add_limited_argument(p, "duration_s", 2.0)
     add_limited_argument(p, "settle_s", 0.0)
-    add_limited_argument(p, "fs_hz", 25600.0, option="--fs", help_text="sample rate")
+    add_limited_argument(p, "fs_hz", FS_HZ, option="--fs", help_text="sample rate")
     add_limited_argument(p, "seed", help_text="seed of noise and cage slip (default and -1: "
                          "fresh entropy)")
     noise = p.add_mutually_exclusive_group()
@@ -47,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def profile_argument(text: str) -> SpeedProfile:
     """An argparse ``type``: :meth:`SpeedProfile.parse` with its one-line refusal."""
+    from ..physics.speed import SpeedProfile
+
     try:
         return SpeedProfile.parse(text)
     except ValueError as exc:
@@ -54,8 +55,14 @@ def profile_argument(text: str) -> SpeedProfile:
 
 
 def run(args: argparse.Namespace) -> int:
-    # numba loads here, not at import: every bearing-ros command imports this module for --help.
+    # numba loads here, not at import (bearing-ros --help imports this module)
+    import numpy as np
+
+    from ..io.records import WRITE_SUFFIXES, write_record
     from ..physics.integrator import simulate
+    from ..physics.model import make_model
+    from ..physics.rig import noise_generator, sensor_output
+    from ..physics.speed import SpeedProfile
 
     out = Path(args.output)
     if out.suffix.lower() not in WRITE_SUFFIXES:
