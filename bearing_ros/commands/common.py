@@ -11,7 +11,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
-from ..analysis.calibration.store import MEMORY_ONLY, default_cache_dir, open_store
+from ..cache import MEMORY_ONLY, default_cache_dir
 from ..limits import LIMITS, Limit
 
 if TYPE_CHECKING:
@@ -153,6 +153,7 @@ def calibrator_from_args(args: argparse.Namespace) -> Calibrator:
     """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--calibration-cache`` and
     ``--exact-rig``."""
     from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
+    from ..analysis.calibration.store import open_store
 
     settings = EXACT_RIG if args.exact_rig else CalibrationSettings()
     return Calibrator(settings, store=open_store(args.calibration_cache))

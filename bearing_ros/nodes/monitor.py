@@ -68,7 +68,8 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
-from ..analysis.calibration.store import MEMORY_ONLY, open_store
+from ..analysis.calibration.store import open_store
+from ..cache import MEMORY_ONLY
 from ..analysis.stream_monitor import (STALE, MonitorSettings, StreamFacts, StreamMonitor,
                                        Update, status_name)
 from ..io.stream import (CHANNELS, META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH,

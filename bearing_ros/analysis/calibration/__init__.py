@@ -56,8 +56,8 @@ versions of NumPy, SciPy and numba, so a code change never reuses a stale curve.
 - :mod:`~.curve`: :class:`Curve` (and its ``.npz`` file), :func:`indicator_vector`,
   :data:`SIGMA_FLOOR`, :data:`POOL_NODES`, the covariance helpers;
 - :mod:`~.store`: :class:`~.store.MemoryStore`, :class:`~.store.DiskStore`,
-  :func:`~.store.open_store`, :func:`~.store.default_cache_dir` (not re-exported here: import
-  them from the module);
+  :func:`~.store.open_store` (not re-exported here: import them from the module; the default
+  directory is :mod:`bearing_ros.cache`'s);
 - :mod:`~.baseline`: :class:`Baseline` (and its JSON file), :func:`baseline_point_key`,
   :data:`WIDTH_SHRINK_MM`;
 - :mod:`~.surface`: :class:`Surface`, :data:`WIDTH_STEP_MM`;

@@ -4,37 +4,25 @@ A store maps a curve's key (:func:`~.key.calibration_key`) to the curve (:class:
 the one module of the package a store depends on). :class:`MemoryStore` keeps the most recently
 used curves of this process; :class:`DiskStore` keeps them as ``<dir>/calibration/<key>.npz``
 behind a memory store, with a per-key ``flock`` so that processes started together simulate a
-curve once. Nothing here picks a directory on its own: :func:`default_cache_dir` is what the
-command line and the nodes offer as the default of their ``--calibration-cache`` option and
-``calibration_cache`` parameter.
+curve once. Nothing here picks a directory on its own:
+:func:`bearing_ros.cache.default_cache_dir` is what the command line and the nodes offer as
+the default of their ``--calibration-cache`` option and ``calibration_cache`` parameter.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
-import os
 import threading
 from collections import OrderedDict
 from pathlib import Path
 from typing import Iterator, Protocol
 
+from ...cache import MEMORY_ONLY, default_cache_dir
 from .curve import Curve
 
-CACHE_ENV = "BEARING_ROS_CACHE"
-"""Environment variable naming the default cache directory (empty: no disk cache)."""
 MEMORY_CURVES = 64
 """Curves a :class:`MemoryStore` keeps by default (about 40 kB each)."""
-
-
-def default_cache_dir() -> Path | None:
-    """``$BEARING_ROS_CACHE`` if set (empty: None, no disk cache), else
-    ``$XDG_CACHE_HOME/bearing_ros`` or ``~/.cache/bearing_ros``."""
-    env = os.environ.get(CACHE_ENV)
-    if env is not None:
-        return Path(env) if env else None
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "bearing_ros"
 
 
 class CurveStore(Protocol):
@@ -129,9 +117,6 @@ class DiskStore:
             finally:
                 fcntl.flock(handle, fcntl.LOCK_UN)
 
-
-MEMORY_ONLY = "memory"
-"""The ``--calibration-cache`` / ``calibration_cache`` value that keeps curves in memory only."""
 
 
 def open_store(where: str | Path | None = "") -> CurveStore:
