@@ -147,17 +147,20 @@ def test_existing_output_is_never_overwritten(tmp_path) -> None:
     with pytest.raises(mcap_io.OutputExists, match="exists"):
         mcap_io.open_writer(folder)
     assert single.read_bytes() == before
-    # overwrite: a file is replaced; a bag folder is cleared; a folder of other files is not
+    # overwrite: a file is replaced; a bag folder's files are removed (those its metadata.yaml
+    # names, and the next split a killed recorder opened); a folder holding more is not touched
     mcap_io.open_writer(single, overwrite=True).close()
     assert sum(rosbags_counts(single).values()) == 0
-    (folder / "bag_7.mcap").write_bytes(b"old")
+    (folder / "bag_1.mcap").write_bytes(b"opened by a recorder killed before it listed it")
     replaced = mcap_io.open_writer(folder, overwrite=True)
     replaced.close()
     assert sorted(p.name for p in folder.iterdir()) == ["bag_0.mcap", "metadata.yaml"]
-    (folder / "notes.txt").write_text("keep me")
-    with pytest.raises(mcap_io.OutputExists, match="other than a bag"):
-        mcap_io.open_writer(folder, overwrite=True)
-    assert (folder / "notes.txt").read_text() == "keep me"
+    for name, content in (("notes.txt", "keep me"), ("bag_7.mcap", "not this bag's")):
+        (folder / name).write_text(content)
+        with pytest.raises(mcap_io.OutputExists, match=f"does not name .{name}"):
+            mcap_io.open_writer(folder, overwrite=True)
+        assert (folder / name).read_text() == content and (folder / "bag_0.mcap").exists()
+        (folder / name).unlink()
     with pytest.raises(mcap_io.LogError, match="cannot be split"):
         mcap_io.open_writer(tmp_path / "x.mcap", max_file_bytes=10)
 
@@ -402,7 +405,8 @@ def test_unwritable_metadata_yaml_stops_the_bag(tmp_path) -> None:
     writer = mcap_io.BagWriter(folder)
     add_stream_topics(writer)
     write_stream(writer, 5)
-    (folder / "metadata.yaml.tmp").mkdir()  # where the new metadata.yaml would be written
+    (folder / "metadata.yaml").unlink()
+    (folder / "metadata.yaml").mkdir()  # a folder where the new metadata.yaml would go
     with pytest.raises(mcap_io.WriteFailure, match="metadata.yaml not written") as failure:
         writer.close()
     assert failure.value.summary and failure.value.written == 6

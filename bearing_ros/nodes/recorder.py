@@ -4,7 +4,9 @@
 ``NAME_1.mcap`` ... by ``max_bag_size_mb`` and ``max_bag_duration_s``) as ``ros2 bag record -s
 mcap`` does; ``output:=NAME.mcap`` writes that single file. The default is
 ``rosbag2_<date>-<time>`` in the working directory. An existing output is refused (exit status
-2) unless ``overwrite:=true``.
+2) unless ``overwrite:=true``, which replaces an MCAP file, or removes the files of a bag folder
+whose ``metadata.yaml`` is rosbag2 metadata naming them, and refuses (exit status 2, the reason
+said, nothing touched) a link, any other file, or a folder holding anything else.
 
 Each topic is subscribed once a publisher of it is discovered (polled every
 ``discovery_period_s``), with rosbag2's rule for the requested QoS: reliable if every publisher
@@ -55,8 +57,8 @@ PARAMETERS = (
               "topics to record; relative names take the node's namespace", read_only=True),
     ParamSpec("output", "", "bag folder to write, or a single file if it ends in .mcap; "
               "empty: rosbag2_<date>-<time> in the working directory", read_only=True),
-    ParamSpec("overwrite", False, "replace an existing output (a folder only if it holds "
-              "nothing but a bag)", read_only=True),
+    ParamSpec("overwrite", False, "replace an existing output (an MCAP file, or a bag folder "
+              "holding only the files its metadata.yaml names)", read_only=True),
     ParamSpec.limited("chunk_size_kib", ChunkPolicy().max_bytes // 1024, read_only=True),
     ParamSpec.limited("chunk_duration_s", ChunkPolicy().max_s, read_only=True),
     ParamSpec("compression", ChunkPolicy().compression, "MCAP chunk compression",
@@ -94,8 +96,9 @@ class RecorderNode(Node, StoppableNode):
                                        max_file_bytes=values["max_bag_size_mb"] * MB,
                                        max_file_s=values["max_bag_duration_s"],
                                        overwrite=values["overwrite"])
-        except OutputExists as exc:
-            raise ValueError(f"{exc} (set overwrite:=true to replace it)") from None
+        except OutputExists as exc:  # with overwrite: not a bag of ours, the reason said
+            raise ValueError(str(exc) if values["overwrite"] else
+                             f"{exc} (set overwrite:=true to replace it)") from None
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics",
                                                reliable_qos(10))
         self._recording: dict[str, Any] = {}

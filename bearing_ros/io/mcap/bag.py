@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import contextlib
 import re
-import shutil
 import time
 from pathlib import Path
 from typing import Any, Sequence
 
 from .definitions import LogError, OutputExists
-from .metadata import (METADATA_FILE, FileSpan, TopicCount, bag_metadata, read_metadata_yaml,
-                       write_metadata_yaml)
+from .metadata import (METADATA_FILE, STORAGE_IDENTIFIER, FileSpan, TopicCount, bag_metadata,
+                       read_metadata_yaml, write_metadata_yaml)
 from .qos import QosProfile
 from .writer import ChunkPolicy, McapLogWriter, WriteFailure
 
@@ -61,19 +60,45 @@ def log_files(path: str | Path) -> list[Path]:
     return listed
 
 
-def _clear_bag_folder(folder: Path) -> None:
-    """Remove an old bag (metadata.yaml and .mcap files); refuse a folder holding anything
-    else."""
-    others = [p.name for p in folder.iterdir()
-              if p.suffix != SUFFIX and p.name not in (METADATA_FILE, METADATA_FILE + ".tmp")]
+def bag_files_to_replace(folder: Path) -> list[Path]:
+    """What overwriting the bag folder ``folder`` removes: its ``metadata.yaml``, the files it
+    names, and the next split file a killed recorder may have opened before listing it.
+
+    Raises:
+        OutputExists: naming the reason, when ``folder``'s ``metadata.yaml`` is
+            missing, not rosbag2 metadata of an MCAP bag, or names anything but plain ``.mcap``
+            file names, or the folder holds anything else (nothing is removed then).
+    """
+    def refuse(reason: str) -> OutputExists:
+        return OutputExists(f"{folder}: {reason}; not overwritten")
+
+    entries = {p.name: p for p in folder.iterdir()}
+    if not entries:
+        return []
+    if METADATA_FILE not in entries or not entries[METADATA_FILE].is_file() \
+            or entries[METADATA_FILE].is_symlink():
+        raise refuse(f"no {METADATA_FILE} file naming its files: not a bag folder")
+    try:
+        info = read_metadata_yaml(folder)
+    except LogError as exc:
+        raise refuse(str(exc).removeprefix(f"{folder / METADATA_FILE}: ")) from None
+    names = info["relative_file_paths"]
+    if info.get("storage_identifier") != STORAGE_IDENTIFIER \
+            or not isinstance(info.get("version"), int) or not all(
+            isinstance(n, str) and n == Path(n).name and n.endswith(SUFFIX) for n in names):
+        raise refuse(f"{METADATA_FILE} is not an MCAP bag's (storage "
+                     f"{info.get('storage_identifier')!r}, files {names[:3]!r})")
+    ours = {METADATA_FILE, *names, f"{folder.name}_{len(names)}{SUFFIX}"}
+    others = sorted(name for name in entries if name not in ours
+                    and not (name.startswith(f".{METADATA_FILE}.") and name.endswith(".tmp")))
     if others:
-        raise OutputExists(f"{folder} holds files other than a bag's ({', '.join(others[:3])}"
-                           f"{' ...' if len(others) > 3 else ''}); not overwritten")
-    for p in folder.iterdir():
-        if p.is_dir():
-            shutil.rmtree(p)
-        else:
-            p.unlink()
+        raise refuse(f"holds files its {METADATA_FILE} does not name ({', '.join(others[:3])}"
+                     f"{' ...' if len(others) > 3 else ''})")
+    folders = [name for name, p in entries.items() if p.is_dir() and not p.is_symlink()]
+    if folders:
+        raise refuse(f"{folders[0]} is a folder, not a bag file")
+    return [folder / name for name in entries if name != METADATA_FILE] \
+        + [folder / METADATA_FILE]
 
 
 class BagWriter:
@@ -87,7 +112,8 @@ class BagWriter:
         policy: chunk size, age and compression of every file.
         max_file_bytes: start a new file once one reaches this size (0: never), bytes.
         max_file_s: start a new file before one spans this much log time (0: never), s.
-        overwrite: replace an existing bag in ``folder`` (never a folder holding other files).
+        overwrite: replace an existing bag in ``folder``: only the files its ``metadata.yaml``
+            names (:func:`bag_files_to_replace`; anything else there refuses it).
     """
 
     def __init__(self, folder: str | Path, policy: ChunkPolicy = ChunkPolicy(), *,
@@ -98,12 +124,13 @@ class BagWriter:
             raise LogError("split limits must not be negative")
         self.policy = policy
         self.max_file_bytes, self.max_file_s = int(max_file_bytes), float(max_file_s)
-        if self.path.exists():
+        if self.path.exists() or self.path.is_symlink():
             if not overwrite:
                 raise OutputExists(f"{self.path} exists; not overwritten")
-            if not self.path.is_dir():
+            if not self.path.is_dir() or self.path.is_symlink():
                 raise OutputExists(f"{self.path} exists and is not a folder; not overwritten")
-            _clear_bag_folder(self.path)
+            for p in bag_files_to_replace(self.path):
+                p.unlink()
         self.path.mkdir(parents=True, exist_ok=True)
         self._topics: dict[str, TopicCount] = {}
         self._definitions: dict[str, str] = {}

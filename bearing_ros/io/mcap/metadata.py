@@ -22,6 +22,7 @@ from typing import Any, Iterable, Sequence
 
 import yaml
 
+from ..files import write_replacing
 from .definitions import LogError
 from .qos import QosProfile
 
@@ -111,15 +112,10 @@ def dump_metadata(metadata: dict[str, Any]) -> str:
 
 
 def write_metadata_yaml(folder: Path, metadata: dict[str, Any]) -> None:
-    """Write ``folder/metadata.yaml`` atomically (a temporary file renamed over the old one)."""
-    path = Path(folder) / METADATA_FILE
-    tmp = path.with_name(METADATA_FILE + ".tmp")
-    try:
-        tmp.write_text(yaml.safe_dump({ROOT_KEY: metadata}, sort_keys=False), encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError:
-        tmp.unlink(missing_ok=True)
-        raise
+    """Write ``folder/metadata.yaml`` atomically (:func:`~bearing_ros.io.files.replacing`: a new
+    temporary file renamed over the old one, never written through a link)."""
+    write_replacing(Path(folder) / METADATA_FILE,
+                    yaml.safe_dump({ROOT_KEY: metadata}, sort_keys=False))
 
 
 def read_metadata_yaml(folder: Path) -> dict[str, Any] | None:

@@ -41,6 +41,7 @@ from mcap.opcode import Opcode
 from mcap.records import (Channel, Chunk, ChunkIndex, DataEnd, Header, Message, MessageIndex,
                           Metadata, MetadataIndex, Schema, Statistics, SummaryOffset)
 
+from ..files import create_new
 from .definitions import LogError, OutputExists, message_definition, type_description_hash
 from .metadata import (METADATA_VERSION, SERIALIZATION_FORMAT, FileSpan, TopicCount,
                        bag_metadata, dump_metadata)
@@ -157,17 +158,35 @@ if _FALLOCATE is not None:
 FALLOC_FL_KEEP_SIZE = 1
 
 
+def _remove_old_log(path: Path) -> None:
+    """Remove the MCAP file ``path`` that an overwriting writer replaces.
+
+    Raises:
+        OutputExists: for a link, a folder, or a file that is not an MCAP file (kept).
+    """
+    if path.is_symlink() or not path.is_file():
+        raise OutputExists(f"{path} is {'a link' if path.is_symlink() else 'not a file'}; not "
+                           "overwritten")
+    try:
+        with path.open("rb") as f:
+            magic = f.read(len(MAGIC))
+    except OSError as exc:
+        raise OutputExists(f"{path}: cannot read ({exc.strerror}); not overwritten") from None
+    if magic != MAGIC:
+        raise OutputExists(f"{path} is not an MCAP file; not overwritten")
+    path.unlink()
+
+
 class FileSink:
     """The output file: unbuffered whole writes, cutting back, reserving room past its end."""
 
     def __init__(self, path: Path, overwrite: bool) -> None:
-        flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL)
+        if overwrite and (path.exists() or path.is_symlink()):
+            _remove_old_log(path)
         try:
-            self.fd = os.open(path, flags, 0o644)
+            self.fd = create_new(path, mode=0o644)
         except FileExistsError:
             raise OutputExists(f"{path} exists; not overwritten") from None
-        except IsADirectoryError:
-            raise OutputExists(f"{path} is a folder; not overwritten") from None
         self.offset = 0
         self.broken = False  # a failed write could not be cut back: append nothing more
         self.can_reserve = _FALLOCATE is not None
@@ -230,7 +249,7 @@ class McapLogWriter:
     Args:
         path: output file (parent directories are created).
         policy: chunk size, age and compression.
-        overwrite: replace an existing file.
+        overwrite: replace an existing MCAP file (never a link, a folder or another file).
         metadata: the rosbag2 bag metadata to store in the file at close (a bag folder passes
             the whole bag's, as rosbag2 does); default: this file's own.
     """
