@@ -342,7 +342,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
             a baseline clearance that is none (or an ISO class with no bearing stated).
     """
 
-    from ..io.mcap import decode_float64_multiarray, iter_stream
+    from ..io.mcap import McapLog, decode_float64_multiarray, iter_stream
 
     settings = replace(settings or MonitorSettings(), channel=CHANNELS.index(options.channel),
                        use_model=options.use_model,
@@ -372,7 +372,8 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
     metas: list[tuple[int, StreamMeta]] = []
     first_stamp_ns: int | None = None
     tail: deque[np.ndarray] = deque()
-    for message in iter_stream(path):
+    log = McapLog(path)
+    for message in iter_stream(log):
         if message.kind == "meta":
             try:
                 meta = StreamMeta.from_json(message.data)
@@ -422,7 +423,8 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
     last = Settings(f.bearing, f.fs_hz, f.rpm, f.load_n, f.noise_rms, f.defect_width_mm,
                     f.defect_depth_mm, settings.channel, settings.config)
     x = np.concatenate(list(tail))[-_window(core):]
-    return LogAnalysis(updates, dict(core.counters), list(core.notices), x, last, metas,
+    notices = list(core.notices) + ([log.damage_note] if log.damage_note else [])
+    return LogAnalysis(updates, dict(core.counters), notices, x, last, metas,
                        first_stamp_ns if first_stamp_ns is not None else updates[0].stamp_ns,
                        core.baseline)
 

@@ -98,12 +98,24 @@ def _file_state(scan: Any) -> str:
                     "no summary")
 
 
+DAMAGE_SHOWN = 5
+"""Damaged chunks described one a line (the rest counted)."""
+
+
+def damage_lines(scans: list[Any]) -> list[str]:
+    """``NAME: chunk at byte N: why``, one line per damaged chunk (the first few)."""
+    lines = [f"{scan.path.name}: {what}" for scan in scans for what in scan.damage]
+    return lines[:DAMAGE_SHOWN] + ([f"... {len(lines) - DAMAGE_SHOWN} more"]
+                                   if len(lines) > DAMAGE_SHOWN else [])
+
+
 def info_dict(summary: LogSummary) -> dict[str, Any]:
     """``log info --json``: the summary as plain data."""
     return {
         "path": str(summary.path),
         "files": [{"path": str(f.path), "bytes": f.size, "chunks": f.chunks,
-                   "bad_chunks": f.bad_chunks, "compression": sorted(f.compression),
+                   "bad_chunks": f.bad_chunks, "damage": f.damage,
+                   "compression": sorted(f.compression),
                    "closed": f.footer and not f.truncated, "readable_bytes": f.complete_bytes}
                   for f in summary.files],
         "complete": summary.complete,
@@ -154,6 +166,8 @@ def info_text(summary: LogSummary) -> str:
             line += f"; {s.malformed} malformed chunks"
         streams.append(line)
     rows.append(("Vibration streams", streams or ["-"]))
+    if any(f.damage for f in files):
+        rows.append(("Damaged chunks", damage_lines(files)))
     if not summary.complete:
         rows.append(("Note", [f"the log is incomplete: bearing-ros log recover {summary.path} "
                               "-o FIXED"]))
@@ -180,6 +194,7 @@ def recovery_text(result: Recovery) -> str:
             state.append(f"cut at byte {scan.complete_bytes} of {scan.size}")
         lines.append(f"  {scan.path.name}: {scan.chunks} chunks" +
                      (f", {', '.join(state)}" if state else ", complete"))
+    lines += [f"  {line}" for line in damage_lines(result.scans)]
     if result.orphans:
         lines.append(f"  {result.orphans} messages skipped: their channel was lost")
     lines += [f"  {note}" for note in result.notes]
@@ -194,7 +209,8 @@ def run_recover(args: argparse.Namespace) -> int:
                           "messages": result.messages, "topics": result.topics,
                           "orphans": result.orphans, "notes": result.notes,
                           "files": [{"path": str(s.path), "chunks": s.chunks,
-                                     "bad_chunks": s.bad_chunks, "closed": s.footer,
+                                     "bad_chunks": s.bad_chunks, "damage": s.damage,
+                                     "closed": s.footer,
                                      "readable_bytes": s.complete_bytes, "bytes": s.size}
                                     for s in result.scans]}))
     else:

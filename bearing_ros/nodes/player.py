@@ -130,6 +130,8 @@ class PlayerNode(Node, StoppableNode):
                 if self._log.truncated:
                     self.get_logger().warning(f"{self._log.path} ends early (not closed): "
                                               "replayed what it holds")
+                if self._log.damage_note:
+                    self.get_logger().warning(f"{self._log.path}: {self._log.damage_note}")
                 if not self._loop:
                     break
         finally:

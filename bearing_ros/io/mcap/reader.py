@@ -2,8 +2,10 @@
 or cut short.
 
 It needs no summary, so it reads complete, truncated and damaged files alike, as fast as the
-disk delivers: a chunk whose CRC or compression is broken is skipped and counted, a file that
-ends inside a record ends there (:class:`FileScan` says what was met). :meth:`McapLog.read_topics`
+disk delivers: a chunk whose size, CRC, compression or records are broken is skipped and
+counted (:mod:`.chunk`: checked whole before any of its records is handed on, in memory of a
+few blocks whatever its size), a file that ends inside a record ends there (:class:`FileScan`
+says what was met). :meth:`McapLog.read_topics`
 uses the summaries when every file has one.
 """
 
@@ -17,17 +19,17 @@ from typing import Any, Iterable, Iterator
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import StreamReader
 
 from .bag import log_files
+from .chunk import ChunkDamage, chunk_records
 from .definitions import LogError
 from .metadata import parse_metadata, read_metadata_yaml
 from .qos import QosProfile, parse_qos_profiles
 from .writer import MAGIC
 
 _DAMAGE = (McapError, struct.error, EOFError, ValueError, OSError, RuntimeError)
-"""What a damaged or cut record raises in the mcap package's reader (and zstd/lz4 for a chunk
-whose data is broken)."""
+"""What a damaged or cut record raises in the mcap package's reader."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,8 @@ class FileScan:
     Attributes:
         path: the file.
         size: its size, bytes.
-        chunks: chunks read; ``bad_chunks`` of them skipped (CRC or compression broken).
+        chunks: chunks read; ``bad_chunks`` of them skipped (size, CRC, compression or records
+            broken), ``damage`` saying for each where it starts (byte offset) and why.
         compression: chunk compressions met (``''`` for none).
         complete_bytes: offset after the last complete record.
         footer: whether the file ends with its footer (closed by its writer).
@@ -75,6 +78,7 @@ class FileScan:
     size: int = 0
     chunks: int = 0
     bad_chunks: int = 0
+    damage: list[str] = field(default_factory=list)
     compression: set[str] = field(default_factory=set)
     complete_bytes: int = 0
     footer: bool = False
@@ -110,7 +114,7 @@ def scan_file(scan: FileScan) -> Iterator[Schema | Channel | Message | Metadata]
             except _DAMAGE:  # cut inside a record (killed writer) or damaged there
                 scan.truncated = True
                 return
-            scan.complete_bytes = f.tell()
+            start, scan.complete_bytes = scan.complete_bytes, f.tell()
             if isinstance(record, Footer):
                 scan.footer = True
                 return
@@ -122,11 +126,10 @@ def scan_file(scan: FileScan) -> Iterator[Schema | Channel | Message | Metadata]
                 scan.chunks += 1
                 scan.compression.add(record.compression)
                 try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except _DAMAGE:
+                    yield from chunk_records(record)
+                except ChunkDamage as exc:
                     scan.bad_chunks += 1
-                    continue
-                yield from inner
+                    scan.damage.append(f"chunk at byte {start}: {exc}")
             elif isinstance(record, (Schema, Channel, Message)):
                 yield record
             elif isinstance(record, Metadata):
@@ -162,6 +165,15 @@ class McapLog:
     @property
     def truncated(self) -> bool:
         return any(s.truncated for s in self.scans)
+
+    @property
+    def damage_note(self) -> str | None:
+        """After a pass: ``N damaged chunks skipped (first: FILE: chunk at byte B: why)``, or
+        None when no chunk was damaged."""
+        bad = sum(s.bad_chunks for s in self.scans)
+        first = next((f"{s.path.name}: {s.damage[0]}" for s in self.scans if s.damage), "")
+        return f"{bad} damaged chunk{'s' if bad > 1 else ''} skipped (first: {first})" \
+            if bad else None
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[LogMessage]:
         """Messages in file order, optionally only those of ``topics``."""

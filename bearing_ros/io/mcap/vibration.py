@@ -114,17 +114,19 @@ class StreamMessage:
     publish_time_ns: int
 
 
-def iter_stream(path: str | Path, topic: str | None = None) -> Iterator[StreamMessage]:
+def iter_stream(path: str | Path | McapLog, topic: str | None = None
+                ) -> Iterator[StreamMessage]:
     """The metadata, chunk and speed messages of one vibration stream, in the order they were
     logged, undecoded (malformed ones included): what a receiver of the live stream got.
 
     ``topic`` as for :func:`iter_vibration` (default: the first vibration topic found; metadata
-    and speed logged before it are kept for it).
+    and speed logged before it are kept for it). ``path`` may be an :class:`~.reader.McapLog`,
+    whose scans then say what the pass met (damaged chunks).
 
     Raises:
         LogError: when the file is not an MCAP log.
     """
-    log = McapLog(Path(path))
+    log = path if isinstance(path, McapLog) else McapLog(Path(path))
     chosen = topic
     early: dict[str, list[StreamMessage]] = {}  # metadata and speed before a stream is chosen
     for message in log.messages():
