@@ -1,11 +1,16 @@
 """Signal files as users bring them (issue 15): integer PCM WAV without a scale (it came back
 "none, 38 um, WARN" for an outer-race fault at 20 um), stray ``nan``/``inf``/text lines in a
 header-less CSV (taken as the header and dropped), a comma-decimal CSV, a garbage ``.npz`` (the
-error suggested loading it unsafely)."""
+error suggested loading it unsafely); and (issue 25) arrays whose headers claim absurd sizes, a
+389 kB ``.npz`` that unpacks to 400 MB (read, it took 1.34 GB)."""
 
 from __future__ import annotations
 
+import io
 import json
+import subprocess
+import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +18,7 @@ import pytest
 from scipy.io import wavfile
 
 from bearing_ros import cli
-from bearing_ros.io.records import read_record, write_record
+from bearing_ros.io.records import MAX_RECORD_BYTES, read_record, write_record
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
 
@@ -144,3 +149,45 @@ def test_speed_field_reads_back(tmp_path, suffix) -> None:
     assert not (tmp_path / f"s{suffix}").exists()
     write_record(path, accel, 25600.0, {})
     assert read_record(path).speed_rpm is None
+
+
+def npy_header(shape: tuple[int, ...]) -> bytes:
+    out = io.BytesIO()
+    np.lib.format.write_array_header_1_0(out, {"descr": "<f8", "fortran_order": False,
+                                               "shape": shape})
+    return out.getvalue()
+
+
+def test_arrays_claiming_absurd_sizes_are_refused_before_they_are_read(tmp_path, capsys) -> None:
+    """An ``.npy`` whose header claims 10^12 values (a traceback before), one claiming more than
+    it holds, an ``.npz`` member whose header disagrees with the archive, and a 389 kB ``.npz``
+    unpacking to 400 MB: one line each naming the file, in a process that stays small."""
+    huge = tmp_path / "huge.npy"
+    huge.write_bytes(npy_header((10**12,)) + bytes(80))
+    short = tmp_path / "short.npy"
+    short.write_bytes(npy_header((1000,)) + bytes(80))
+    liar = tmp_path / "liar.npz"
+    with zipfile.ZipFile(liar, "w") as archive:
+        archive.writestr("accel_m_s2.npy", npy_header((2, 10**6)) + bytes(160))
+    bomb = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as archive:  # made piece by piece
+        with archive.open("accel_m_s2.npy", "w", force_zip64=True) as member:
+            member.write(npy_header((2, 25_000_000)))
+            for _ in range(400):
+                member.write(bytes(10**6))
+    assert bomb.stat().st_size < 400_000
+    for path, words in ((huge, f"claims 8000000000000 bytes, over the {MAX_RECORD_BYTES}"),
+                        (short, "claims 8000 bytes of data, the file holds 80"),
+                        (liar, "accel_m_s2.npy ((2, 1000000) float64) claims 16000000 bytes of "
+                               "data, the file holds 160"),
+                        (bomb, "claims 400000128 bytes, over the")):
+        err = one_line_error(capsys, str(path), "--fs", "25600", "--rpm", "1500")
+        assert f"{path}: cannot read (" in err and words in err, err
+    # the peak RSS of a process reading them (before issue 25, the bomb's was 1.34 GB)
+    code = ("import resource, sys; from pathlib import Path; "
+            "from bearing_ros.io.records import read_record\n"
+            "try:\n    read_record(Path(sys.argv[1]))\nexcept ValueError:\n    pass\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    peaks = [int(subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True,
+                                text=True, check=True).stdout) / 1024 for p in (bomb, huge)]
+    assert max(peaks) < 300, peaks  # MiB: nothing of the claimed sizes is allocated

@@ -15,9 +15,11 @@ Integer samples carry no physical unit (:attr:`Record.raw`) until the user gives
 from __future__ import annotations
 
 import json
+import math
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import IO, Any, Mapping
 
 import numpy as np
 
@@ -59,10 +61,18 @@ def _counts(arrays: Any) -> str:
     return f"counts ({', '.join(integer)})" if integer else ""
 
 
+MAX_RECORD_BYTES = 1 << 28
+"""The most a record file may hold, on disk and decoded, bytes (256 MiB: 16.7 million samples of
+both axes in float64, 11 min at 25.6 kHz). A record is read whole and its analysis takes a few
+times that again; a longer recording is a log (read chunk by chunk) or cut into records. Checked
+before anything is read: a file's size, and what an ``.npy`` header or an ``.npz`` member says
+it holds."""
+
+
 def _load(path: Path, loader: Any) -> Any:
     try:
         return loader(path)
-    except (OSError, ValueError, EOFError) as exc:
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         if "allow_pickle" in reason:  # NumPy took the bytes for a pickle: say what the file is not
             reason = f"not a NumPy {path.suffix} file"
@@ -78,7 +88,66 @@ def _meta_from(value: Any) -> dict[str, Any]:
     return data if isinstance(data, dict) else {}
 
 
+def _claimed_bytes(handle: IO[bytes]) -> tuple[int, str]:
+    """What the ``.npy`` header at ``handle`` says its array holds: bytes, and ``shape dtype``.
+
+    Raises:
+        ValueError: for a header that is not an NPY 1.0 or 2.0 header of numbers.
+    """
+    try:
+        version = np.lib.format.read_magic(handle)
+    except ValueError:
+        raise ValueError("not a NumPy .npy file") from None
+    read = {(1, 0): np.lib.format.read_array_header_1_0,
+            (2, 0): np.lib.format.read_array_header_2_0}.get(version)
+    if read is None:
+        raise ValueError(f"NPY format {version[0]}.{version[1]} (this reader reads 1.0 and 2.0)")
+    shape, _, dtype = read(handle)
+    if dtype.hasobject:
+        raise ValueError("an array of Python objects, not numbers")
+    return math.prod(shape) * dtype.itemsize, f"{shape} {dtype}"
+
+
+def _refuse_size(claimed: int, what: str, holds: int | None = None) -> None:
+    """Raises ValueError when an array claims more than :data:`MAX_RECORD_BYTES` or, given
+    ``holds``, other than the bytes that hold it."""
+    if claimed > MAX_RECORD_BYTES:
+        raise ValueError(f"{what} claims {claimed} bytes, over the {MAX_RECORD_BYTES} a record "
+                         "may hold")
+    if holds is not None and claimed != holds:
+        raise ValueError(f"{what} claims {claimed} bytes of data, the file holds {holds}")
+
+
+def _check_npy(path: Path) -> None:
+    """Refuse an ``.npy`` whose header claims more than the file holds or a record may hold."""
+    with path.open("rb") as handle:
+        claimed, what = _claimed_bytes(handle)
+        holds = path.stat().st_size - handle.tell()
+    _refuse_size(claimed, f"its header ({what})", holds)
+
+
+def _check_npz(path: Path) -> None:
+    """Refuse an ``.npz`` whose members, by their sizes in the archive and their ``.npy``
+    headers, hold more than a record may, or whose headers disagree with the archive."""
+    total = 0
+    if not zipfile.is_zipfile(path):
+        raise ValueError("not a NumPy .npz file")
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            total += info.file_size
+            _refuse_size(total, f"the archive (up to {info.filename})")
+            if info.filename.endswith(".npy"):
+                with archive.open(info) as member:
+                    try:
+                        claimed, what = _claimed_bytes(member)
+                    except ValueError as exc:
+                        raise ValueError(f"{info.filename}: {exc}") from None
+                    _refuse_size(claimed, f"{info.filename} ({what})",
+                                 info.file_size - member.tell())
+
+
 def read_npy(path: Path) -> Record:
+    _load(path, _check_npy)
     data = _load(path, lambda p: np.load(p, allow_pickle=False))
     if not isinstance(data, np.ndarray) or data.ndim != 1:
         raise ValueError(f"{path}: expected one 1-D array, got shape {np.shape(data)}")
@@ -86,6 +155,7 @@ def read_npy(path: Path) -> Record:
 
 
 def read_npz(path: Path) -> Record:
+    _load(path, _check_npz)
     with _load(path, lambda p: np.load(p, allow_pickle=False)) as data:
         arrays = {k: data[k] for k in data.files}
     meta: dict[str, Any] = {}
@@ -230,7 +300,8 @@ def read_record(path: Path) -> Record:
     """The samples and self-description of a signal file.
 
     Raises:
-        ValueError: for a missing or unreadable file, an unknown suffix or a bad layout.
+        ValueError: for a missing or unreadable file, an unknown suffix, a bad layout, or more
+            than :data:`MAX_RECORD_BYTES` (said by the file's size or an array's header).
     """
     suffix = path.suffix.lower()
     if suffix not in READERS:
@@ -238,6 +309,10 @@ def read_record(path: Path) -> Record:
                          f"{', '.join(SUFFIXES)}")
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
+    size = path.stat().st_size
+    if size > MAX_RECORD_BYTES:
+        raise ValueError(f"{path}: {size} bytes, over the {MAX_RECORD_BYTES} a record may hold "
+                         "(a longer recording is read as a log, or cut into records)")
     return READERS[suffix](path)
 
 
