@@ -8,6 +8,7 @@ The rig of these tests is not the model: its sensor reads 30 % high and its hous
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -275,3 +276,134 @@ def test_a_baseline_survives_json_and_a_broken_one_is_refused() -> None:
                           (json.dumps(nan), "non-finite")):
         with pytest.raises(ValueError, match=error):
             Baseline.from_json(broken)
+
+
+# --- the baseline file (issue 25): values checked on load, only a baseline file replaced --------
+
+def made_baseline(**changes):
+    """A baseline of plausible values, without a simulation."""
+    from bearing_ros.analysis.calibration import Baseline
+    from bearing_ros.analysis.calibration.settings import CLEARANCE_INDICATORS
+
+    k = len(CLEARANCE_INDICATORS)
+    values = dict(offset=np.array([math.log(1.3), 0.4, 0.2, -0.01, 150.0]),
+                  scatter=np.eye(k) * 0.01, jac=np.full((k, 2), 0.1),
+                  nuisances=("housing_damping_ns_per_m", "sensor_gain"), condition="outer",
+                  clearance_um=12.5, clearance_sd_um=0.0, width_mm=0.8, reduced_cost=1.1,
+                  point_key="")
+    values.update(changes)
+    return Baseline(**values)
+
+
+BAD_VALUES = [
+    ({"offset": np.array([1e300, 0.4, 0.2, -0.01, 150.0])}, "level ratio exp(1e+300)"),
+    ({"offset": np.array([0.2, 1e300, 0.2, -0.01, 150.0])}, "offset, jac or scatter beyond 1e+06"),
+    ({"jac": np.full((5, 2), -1e9)}, "offset, jac or scatter beyond"),
+    ({"scatter": -np.eye(5)}, "negative variances"),
+    ({"clearance_um": 1e308}, "clearance_um must lie in [0, 500] um, got 1e+308"),
+    ({"clearance_um": -3.0}, "clearance_um must lie in [0, 500] um"),
+    ({"clearance_um": math.nan}, "clearance_um must lie in"),
+    ({"clearance_sd_um": -1.0}, "clearance_sd_um must lie in [0, 500], got -1"),
+    ({"clearance_sd_um": math.nan}, "clearance_sd_um must lie in"),
+    ({"width_mm": 40.0}, "width_mm must lie in [0, 5] mm"),
+    ({"reduced_cost": -2.0}, "reduced_cost must be finite and >= 0"),
+    ({"reduced_cost": math.inf}, "reduced_cost must be finite"),
+]
+
+
+@pytest.mark.parametrize("changes, words", BAD_VALUES)
+def test_a_baseline_file_with_values_no_baseline_has_is_refused_naming_it(tmp_path, capsys,
+                                                                          changes,
+                                                                          words) -> None:
+    """Offsets of 1e300 crashed the monitor's start and ``analyze`` (an overflow in the level
+    ratio); a clearance of 1e308, negative or NaN values were taken. Now each is one line naming
+    the file: ``analyze`` exits 2, :meth:`Baseline.load` raises ValueError."""
+    import json
+
+    from bearing_ros import cli
+    from bearing_ros.analysis.calibration import Baseline
+    from bearing_ros.analysis.calibration.baseline import FIELDS
+
+    good = made_baseline()
+    assert good.refusal() is None and set(json.loads(good.to_json())) == set(FIELDS)
+    bad = tmp_path / "bad.json"
+    bad.write_text(made_baseline(**changes).to_json())
+    with pytest.raises(ValueError, match=re.escape(f"{bad}: not a baseline ({words}")):
+        Baseline.load(bad)
+    record = tmp_path / "rec.npy"
+    np.save(record, np.zeros(100))
+    assert cli.main(["analyze", str(record), "--fs", str(FS), "--rpm", str(RPM), "--baseline",
+                     str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"bearing-ros analyze: error: {bad}: not a baseline (") and \
+        words in err and "\n" not in err, err
+
+
+def test_only_a_baseline_file_is_overwritten_or_removed(tmp_path) -> None:
+    """The monitor's ``baseline_file`` named a user's file that is no baseline: it was logged as
+    not loaded, then overwritten when a baseline was set (a link was replaced). Now a user's
+    file and a link are kept, the refusal naming them; a baseline file (even one of refused
+    values) is replaced, a missing one written, and only a baseline file is removed."""
+    from bearing_ros.analysis.calibration import Baseline
+
+    user, target, link = tmp_path / "notes.json", tmp_path / "target.json", tmp_path / "link.json"
+    user.write_text('{"format": 1, "mine": true}')
+    target.write_text(made_baseline().to_json())
+    link.symlink_to(target)
+    before = {p: p.read_bytes() for p in (user, target)}
+    baseline = made_baseline(clearance_um=20.0)
+    for path, why in ((user, "not a baseline file"), (link, "a symbolic link"),
+                      (tmp_path, "not a file")):
+        with pytest.raises(ValueError, match=f"{re.escape(str(path))}: {why}; not overwritten"):
+            baseline.save(path)
+        with pytest.raises(ValueError, match=f"{why}; not removed"):
+            Baseline.remove(path)
+    assert {p: p.read_bytes() for p in (user, target)} == before and link.is_symlink()
+    kept = tmp_path / "kept.json"
+    baseline.save(kept)
+    refused_values = tmp_path / "old.json"
+    refused_values.write_text(made_baseline(clearance_um=1e308).to_json())
+    baseline.save(refused_values)
+    assert Baseline.load(kept).clearance_um == Baseline.load(refused_values).clearance_um == 20.0
+    Baseline.remove(kept)
+    Baseline.remove(kept)  # none there: nothing to do
+    assert not kept.exists()
+
+
+def test_the_monitor_node_keeps_a_users_file_and_starts_without_a_bad_baseline(tmp_path) -> None:
+    """The node's ``baseline_file`` handling (run on a stand-in for the node, no DDS): a file of
+    refused values is logged by name and the node starts without it (a crash before); a
+    baseline set later is not written over a user's file or a link, which the log names, and is
+    written once the file is gone."""
+    import types
+
+    from bearing_ros.analysis.calibration import Baseline
+    from bearing_ros.nodes.monitor import MonitorNode
+
+    logged: list[tuple[str, str]] = []
+    logger = types.SimpleNamespace(**{level: (lambda m, lv=level: logged.append((lv, m)))
+                                      for level in ("info", "warning", "error")})
+    bad = tmp_path / "bad.json"
+    bad.write_text(made_baseline(offset=np.array([1e300, 0, 0, 0, 0.0])).to_json())
+    node = types.SimpleNamespace(_baseline_file=bad, _core=types.SimpleNamespace(baseline=None),
+                                 get_logger=lambda: logger, _kept=None)
+    assert MonitorNode._load_baseline(node) is None and node._core.baseline is None
+    assert logged[-1][0] == "error" and f"{bad}: not a baseline (level ratio" in logged[-1][1]
+    target = tmp_path / "target.txt"
+    target.write_text("a user's notes")
+    for path in (tmp_path / "notes.txt", tmp_path / "link.json"):
+        if path.name == "link.json":
+            path.symlink_to(target)
+        else:
+            path.write_text("a user's notes")
+        node._baseline_file, node._kept = path, None
+        node._core.baseline = made_baseline()
+        MonitorNode._keep_baseline(node)
+        assert logged[-1][0] == "error" and "not overwritten" in logged[-1][1] and \
+            str(path) in logged[-1][1]
+        assert path.read_text() == "a user's notes" and node._kept is None
+    assert target.read_text() == "a user's notes"
+    node._baseline_file = tmp_path / "kept.json"
+    MonitorNode._keep_baseline(node)
+    assert node._kept is node._core.baseline and Baseline.load(node._baseline_file).condition \
+        == "outer"

@@ -124,7 +124,8 @@ PARAMETERS = (
               "estimates relative to it: its clearance in um (measured, e.g. 12.5) or its ISO "
               "class (e.g. CN: the class's range assumed); '': no baseline"),
     ParamSpec("baseline_file", "", "JSON file the baseline is kept in across restarts: read at "
-              "start, written when a baseline is set, removed when it is dropped; '': not kept",
+              "start, written when a baseline is set, removed when it is dropped (only a "
+              "baseline file: another file or a link there is left alone); '': not kept",
               read_only=True),
     ParamSpec("calibration_cache", "",
               "directory of the calibration-curve cache shared with other processes; '': "
@@ -208,10 +209,10 @@ class MonitorNode(Node, StoppableNode):
             return
         try:
             if baseline is None:
-                self._baseline_file.unlink(missing_ok=True)
+                Baseline.remove(self._baseline_file)
             else:
                 baseline.save(self._baseline_file)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # ValueError: a file there that is no baseline's
             self.get_logger().error(f"baseline not kept in {self._baseline_file}: {exc}")
             return
         self._kept = baseline

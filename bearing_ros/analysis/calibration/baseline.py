@@ -10,17 +10,31 @@ from __future__ import annotations
 import functools
 import json
 import math
-import os
-import threading
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from ...io.files import write_replacing
+from ...limits import LIMITS
 from .key import code_key
 from .settings import CLEARANCE_INDICATORS, OperatingPoint
 
 BASELINE_FORMAT = 1
+FIELDS = ("format", "offset", "scatter", "jac", "nuisances", "condition", "clearance_um",
+          "clearance_sd_um", "width_mm", "reduced_cost", "point_key")
+"""The keys of a baseline file (:meth:`Baseline.to_json`)."""
+MAX_FILE_BYTES = 1 << 20
+"""The largest baseline file read, bytes (one is about 2 kB)."""
+LEVEL_BOUND = math.log(1e6)
+"""The largest ``|offset[0]|``: the level ratio (:attr:`Baseline.level_ratio`) lies between 1e-6
+and 1e6 of the model's (120 dB either way), beyond any sensor gain (``sensor_gain`` <= 100) or
+rig; past about 709 its ``exp`` overflows."""
+OFFSET_BOUND = LIMITS["record_fs_hz"].high
+"""The largest ``|offset|`` of the other indicators, their scatter's square root and ``|jac|``
+(1e6): the widest is the centroid's, a difference of two frequencies below the Nyquist frequency
+of the fastest record (500 kHz); kurtosis, crest factor and entropy of a real window are far
+smaller. Within it the estimator's squares (1e12) are far from overflowing."""
 
 
 @functools.lru_cache(maxsize=64)
@@ -86,22 +100,34 @@ class Baseline:
                            "reduced_cost": self.reduced_cost, "point_key": self.point_key})
 
     def save(self, path: Path) -> None:
-        """Write :meth:`to_json` to ``path`` atomically: a reader never sees half a file."""
+        """Write :meth:`to_json` to ``path`` atomically (a reader never sees half a file), where
+        no file is or over a baseline file only.
+
+        Raises:
+            ValueError: for a file there that may not be replaced (:func:`check_replaceable`).
+            OSError: when it cannot be written.
+        """
+        check_replaceable(path, "overwritten")
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-        tmp.write_text(self.to_json() + "\n")
-        os.replace(tmp, path)
+        write_replacing(path, self.to_json() + "\n")
+
+    @staticmethod
+    def remove(path: Path) -> None:
+        """Remove the baseline file ``path`` (nothing when there is none; :func:`check_replaceable`
+        first, OSError when it cannot be removed)."""
+        check_replaceable(path, "removed")
+        path.unlink(missing_ok=True)
 
     @classmethod
     def load(cls, path: Path) -> "Baseline":
         """Read a baseline written by :meth:`save`.
 
         Raises:
-            OSError: for a file that cannot be read; ValueError: for one that is no baseline
-                (naming the file).
+            OSError: for a file that cannot be read; ValueError: for one that is no baseline or
+                holds values no baseline has (naming the file).
         """
         try:
-            return cls.from_json(path.read_text())
+            return cls.from_json(_read_small(path))
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
 
@@ -128,10 +154,38 @@ class Baseline:
                       float(d["reduced_cost"]), str(d["point_key"]))
         except (KeyError, TypeError, AttributeError, json.JSONDecodeError) as exc:
             raise ValueError(f"not a baseline ({type(exc).__name__}: {exc})") from None
-        if not (np.all(np.isfinite(offset)) and np.all(np.isfinite(scatter))
-                and np.all(np.isfinite(jac))):
-            raise ValueError("not a baseline (non-finite values)")
+        refusal = out.refusal()
+        if refusal:
+            raise ValueError(f"not a baseline ({refusal})")
         return out
+
+    def refusal(self) -> str | None:
+        """Why these values cannot be a baseline (one line), or None: every value finite, the
+        clearance within its limit (:data:`~bearing_ros.limits.LIMITS`), its sd in [0, the
+        clearance's upper limit], the spall width NaN or within its limit, the cost >= 0, the
+        level within :data:`LEVEL_BOUND`, the other offsets, the scatter's square root and the
+        nuisance columns within :data:`OFFSET_BOUND`, the scatter's variances >= 0."""
+        arrays = {"offset": self.offset, "scatter": self.scatter, "jac": self.jac}
+        for name, values in arrays.items():
+            if not np.all(np.isfinite(values)):
+                return f"non-finite values in {name}"
+        clearance = LIMITS["clearance_um"]
+        checks = (
+            clearance.reason("clearance_um", self.clearance_um),
+            None if 0.0 <= self.clearance_sd_um <= clearance.high else
+            f"clearance_sd_um must lie in [0, {clearance.high:g}], got {self.clearance_sd_um:g}",
+            None if math.isnan(self.width_mm) else
+            LIMITS["defect_width_mm"].reason("width_mm", self.width_mm),
+            None if math.isfinite(self.reduced_cost) and self.reduced_cost >= 0.0 else
+            f"reduced_cost must be finite and >= 0, got {self.reduced_cost:g}",
+            None if abs(self.offset[0]) <= LEVEL_BOUND else
+            f"level ratio exp({self.offset[0]:g}) outside [1e-06, 1e+06]",
+            None if np.all(np.abs(self.offset[1:]) <= OFFSET_BOUND)
+            and np.all(np.abs(self.jac) <= OFFSET_BOUND)
+            and np.all(np.abs(self.scatter) <= OFFSET_BOUND ** 2) else
+            f"offset, jac or scatter beyond {OFFSET_BOUND:g} (squared for the scatter)",
+            None if np.all(np.diag(self.scatter) >= 0.0) else "negative variances in scatter")
+        return next((c for c in checks if c), None)
 
     def describe(self) -> str:
         """One line: clearance, condition, spall width, level ratio."""
@@ -154,3 +208,47 @@ class Baseline:
             if name in index:
                 out[:, j] = self.jac[:, index[name]]
         return out
+
+
+def _read_small(path: Path) -> str:
+    """The text of a file of at most :data:`MAX_FILE_BYTES`.
+
+    Raises:
+        OSError: when it cannot be read; ValueError: when it is larger, or not UTF-8.
+    """
+    with path.open("rb") as handle:
+        data = handle.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ValueError(f"not a baseline (over {MAX_FILE_BYTES} bytes)")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError("not a baseline (not UTF-8 text)") from None
+
+
+def check_replaceable(path: Path, verb: str) -> None:
+    """Raises ValueError (``PATH: why; not VERB``) unless ``path`` is no file, or a baseline
+    file: a link, something not a file, or a file that is no baseline file (a JSON object of
+    :data:`FIELDS` in format :data:`BASELINE_FORMAT`, whatever its values) is a user's, kept."""
+    refusal = _not_replaceable(path)
+    if refusal:
+        raise ValueError(f"{path}: {refusal}; not {verb}")
+
+
+def _not_replaceable(path: Path) -> str | None:
+    if path.is_symlink():
+        return "a symbolic link"
+    if not path.exists():
+        return None
+    if not path.is_file():
+        return "not a file"
+    try:
+        data = json.loads(_read_small(path))
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})"
+    except ValueError:  # JSONDecodeError too
+        return "not a baseline file"
+    if not isinstance(data, dict) or data.get("format") != BASELINE_FORMAT \
+            or not set(FIELDS) <= set(data):
+        return "not a baseline file"
+    return None
