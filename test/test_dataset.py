@@ -4,8 +4,10 @@ the loader and the PyTorch recipe of docs/datasets.md."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -25,7 +27,8 @@ from bearing_ros.cli import main
 from bearing_ros.dataset import engine
 from bearing_ros.dataset.layout import DatasetError
 from bearing_ros.dataset.plan import LOCKSTEP_MIN, plan
-from bearing_ros.dataset.shard import ShardTask, record_model, run_shard
+from bearing_ros.dataset.shard import (META_KEY, ShardTask, file_sha256, read_identity,
+                                       record_model, run_shard, verify_shard, write_table)
 from bearing_ros.dataset.spec import QUANTITIES, SpecError, dump_spec, parse_spec
 from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.integrator import simulate
@@ -350,8 +353,14 @@ def test_a_failing_shard_is_reported_by_record_id(tmp_path, client, reference) -
     assert "No space left on device" in message and "\n" not in message
     assert sorted(shard_bytes(out)) == ["shard-00000.parquet", "shard-00002.parquet"]
     assert not (out / "manifest.parquet").exists()
+    sums = (out / "shards" / "SHA256SUMS").read_text().splitlines()  # as sha256sum -c reads it
+    assert sums == [f"{file_sha256(out / 'shards' / n)}  {n}"
+                    for n in ("shard-00000.parquet", "shard-00002.parquet")]
     engine.build(spec_of(), out, client=client, resume=True)
     assert shard_bytes(out) == shard_bytes(reference)
+    assert not (out / "shards" / "SHA256SUMS").exists()
+    assert read_identity(out / "manifest.parquet")["shard_sha256"] == \
+        [file_sha256(out / "shards" / n) for n in sorted(shard_bytes(out))]
 
 
 def test_a_task_failing_once_is_retried(tmp_path) -> None:
@@ -369,6 +378,91 @@ def test_a_task_failing_once_is_retried(tmp_path) -> None:
                       dashboard_address=":0") as cluster, Client(cluster) as threads:
         result = engine.build(spec_of(), tmp_path / "ds", client=threads, task=flaky)
     assert marker.exists() and result.made_shards == 3
+
+
+def copy_of(reference: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "ds"
+    shutil.copytree(reference, out)
+    return out
+
+
+def test_resume_never_writes_through_a_link_in_the_dataset(tmp_path, client, reference) -> None:
+    """A shard that is a link to a user's file, or a dangling link, is made again in its place:
+    the remade shard went through the link into its target. A ``shards`` folder that is a link
+    is refused before any work."""
+    out = copy_of(reference, tmp_path)
+    victim, outside = tmp_path / "victim.parquet", tmp_path / "outside.parquet"
+    victim.write_bytes(b"a user's file")
+    for k, target in ((1, victim), (2, outside)):
+        shard = out / "shards" / f"shard-0000{k}.parquet"
+        shard.unlink()
+        shard.symlink_to(target)
+    result = engine.build(spec_of(), out, client=client, resume=True)
+    assert victim.read_bytes() == b"a user's file" and not outside.exists()
+    assert sorted(result.redone) == [1, 2] and \
+        all("a link, not a shard file" in why for why in result.redone.values())
+    assert result.made_shards == 2 and shard_bytes(out) == shard_bytes(reference)
+    assert not any(p.is_symlink() for p in (out / "shards").iterdir())
+    moved = tmp_path / "moved"
+    (out / "shards").rename(moved)
+    (out / "shards").symlink_to(moved)
+    with pytest.raises(DatasetError, match="shards: a link or a file, not the dataset's own"):
+        engine.build(spec_of(), out, client=client, resume=True)
+
+
+def test_resume_remakes_a_rewritten_shard_and_takes_datasets_made_before_hashes(
+        tmp_path, client, reference) -> None:
+    """A shard rewritten with other values but valid metadata and checksums was kept by resume:
+    its SHA-256 differs from the one recorded when it was made, so it is made again. A dataset
+    whose manifest has no hashes (made before they were kept) is checked the other ways, kept,
+    and gets them."""
+    import pyarrow as pa
+
+    out = copy_of(reference, tmp_path)
+    shard = out / "shards" / "shard-00001.parquet"
+    table = pq.read_table(shard)
+    x = table.column("x").combine_chunks()
+    doubled = pa.ListArray.from_arrays(x.offsets, pa.compute.multiply(x.flatten(), 2))
+    write_table(table.set_column(table.column_names.index("x"), "x", doubled)
+                .replace_schema_metadata(table.schema.metadata), shard)
+    verify_shard(shard, engine.settings_for(spec_of(), "float32"), plan(spec_of()).shards[1])
+    result = engine.build(spec_of(), out, client=client, resume=True)
+    assert list(result.redone) == [1] and "not the ones written" in result.redone[1]
+    assert shard_bytes(out) == shard_bytes(reference)
+    manifest = pq.read_table(out / "manifest.parquet")
+    identity = json.loads(manifest.schema.metadata[META_KEY])
+    hashes = identity.pop("shard_sha256")
+    write_table(manifest.replace_schema_metadata({META_KEY: json.dumps(identity)}),
+                out / "manifest.parquet")
+    result = engine.build(spec_of(), out, client=client, resume=True)
+    assert result.unhashed == 3 and result.made_shards == 0 and not result.redone
+    assert read_identity(out / "manifest.parquet")["shard_sha256"] == hashes
+
+
+@pytest.mark.parametrize("name", ["../outside.parquet", "/tmp/outside.parquet",
+                                  "shards/leads-out.parquet"])
+def test_the_reader_refuses_manifest_paths_outside_the_dataset(tmp_path, reference,
+                                                               name) -> None:
+    import pyarrow as pa
+
+    out = copy_of(reference, tmp_path)
+    (tmp_path / "outside.parquet").write_bytes((out / "shards" / "shard-00000.parquet")
+                                               .read_bytes())
+    (out / "shards" / "leads-out.parquet").symlink_to(tmp_path / "outside.parquet")
+    opened = bd.open(out)
+    manifest = pq.read_table(out / "manifest.parquet")
+    shards = manifest.column("shard").combine_chunks()
+    names = shards.dictionary.to_pylist()
+    names[0] = name
+    moved = pa.DictionaryArray.from_arrays(shards.indices, pa.array(names))
+    write_table(manifest.set_column(manifest.column_names.index("shard"), "shard", moved),
+                out / "manifest.parquet")
+    row = int(np.flatnonzero(shards.indices.to_numpy() == 0)[0])
+    with pytest.raises(DatasetError, match=re.escape(
+            f"manifest.parquet: row {row} names shard {name!r}, outside the dataset")):
+        bd.open(out)
+    with pytest.raises(DatasetError, match="outside the dataset"):
+        opened.read_shard(name)
 
 
 def test_id_ranges() -> None:

@@ -85,6 +85,10 @@ def run(args: argparse.Namespace) -> int:
         return 130
     for shard, reason in sorted(result.redone.items()):
         print(f"dataset: shard {shard} was made again ({reason})", file=sys.stderr)
+    if result.unhashed:
+        print(f"dataset: {result.unhashed} shards had no recorded SHA-256 (made before hashes "
+              "were kept): kept on their identity, page checksums and lengths; their hashes are "
+              "recorded now", file=sys.stderr)
     kept = result.shards - result.made_shards
     made = (f"{result.made_records} made in {result.seconds:.1f} s, "
             f"{result.records_per_s:.1f} records/s on {result.workers} workers"

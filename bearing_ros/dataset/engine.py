@@ -94,6 +94,8 @@ class BuildResult:
         records, shards: the dataset's totals.
         made_records, made_shards: made by this run (the rest were verified on disk).
         redone: shards found on disk but broken, made again (shard -> reason).
+        unhashed: shards kept that had no recorded SHA-256 (a dataset made before hashes were
+            kept): checked by identity, page checksums and lengths only; recorded now.
         seconds: wall time from the first task to the last, s.
         workers, threads: of the cluster.
         task_seconds: summed over the tasks, wall time spent simulating, on the indicators
@@ -107,6 +109,7 @@ class BuildResult:
     made_records: int
     made_shards: int
     redone: dict[int, str] = field(default_factory=dict)
+    unhashed: int = 0
     seconds: float = 0.0
     workers: int = 0
     threads: int = 0
@@ -157,8 +160,8 @@ def settings_for(spec: Spec, dtype: str) -> Settings:
 
 
 def shard_task(the_plan: Plan, k: int, out_dir: Path, settings: Settings) -> ShardTask:
-    ids = the_plan.shards[k]
-    return ShardTask(k, str((out_dir / the_plan.shard_name(k)).resolve()), ids,
+    ids = the_plan.shards[k]  # the directory resolved, never the shard's own name (a link)
+    return ShardTask(k, str(out_dir.resolve() / the_plan.shard_name(k)), ids,
                      the_plan.condition[ids], the_plan.seed[ids],
                      {q: v[ids] for q, v in the_plan.values.items()},
                      tuple(the_plan.units[k]), settings)
@@ -189,7 +192,8 @@ def build(spec: Spec, out_dir: str | Path, *, client: Any = None, scheduler: str
         dtype: of the signal columns, ``float32`` or ``float64``.
         retries: further tries of a failed task.
         progress: called after every shard.
-        task: the function a worker runs per shard (the default writes it).
+        task: the function a worker runs per shard (the default writes it); its summary
+            holds the file's ``sha256`` (:func:`~bearing_ros.dataset.shard.run_shard`).
 
     Raises:
         DatasetError: for a directory that may not be written (before any work), or, after every
@@ -202,19 +206,24 @@ def build(spec: Spec, out_dir: str | Path, *, client: Any = None, scheduler: str
     cache_kernels()  # here once, rather than by every local worker at once
     layout.start(out_dir, spec)
     pending = [k for k in range(len(the_plan.shards)) if k not in existing.verified]
-    result = BuildResult(out_dir, len(the_plan), len(the_plan.shards), 0, 0, existing.redo)
+    result = BuildResult(out_dir, len(the_plan), len(the_plan.shards), 0, 0, existing.redo,
+                         len(existing.unhashed))
+    digests = dict(existing.verified)
     if pending:
+        layout.record_hashes(out_dir, the_plan, digests)
         with contextlib.ExitStack() as stack:
             if client is None:
                 client = stack.enter_context(connect(scheduler, workers))
-            _run(client, the_plan, pending, out_dir, settings, retries, progress, task, result)
-    layout.finish(out_dir, the_plan, settings)
+            _run(client, the_plan, pending, out_dir, settings, retries, progress, task, result,
+                 digests)
+    layout.finish(out_dir, the_plan, settings, digests)
     return result
 
 
 def _run(client: Any, the_plan: Plan, pending: list[int], out_dir: Path, settings: Settings,
          retries: int, progress: Callable[[Progress], None] | None,
-         task: Callable[[ShardTask], dict], result: BuildResult) -> None:
+         task: Callable[[ShardTask], dict], result: BuildResult,
+         digests: dict[int, str]) -> None:
     from distributed import as_completed
 
     client.register_plugin(WarmKernels())
@@ -248,7 +257,10 @@ def _run(client: Any, the_plan: Plan, pending: list[int], out_dir: Path, setting
             done_shards += 1
             result.made_records += n
             result.made_shards += 1
-            for key, value in future.result().items():
+            summary = future.result()
+            digests[k] = summary["sha256"]
+            layout.record_hashes(out_dir, the_plan, digests)
+            for key, value in summary.items():
                 if key.endswith("_s"):
                     result.task_seconds[key] = result.task_seconds.get(key, 0.0) + value
         else:

@@ -4,30 +4,48 @@ Layout of ``DIR``::
 
     spec.yaml            the spec as given (written first: it names the dataset being made)
     shards/shard-NNNNN.parquet   record_id, x, y (lists), the indicators, the fault call
+    shards/SHA256SUMS    while it is made: the SHA-256 of every shard written so far
+                         (``sha256sum -c`` reads it in shards/)
     manifest.parquet     one row per record: record_id, condition, every quantity, duration_s,
-                         fs_hz, seed, shard (path relative to DIR), row (written last)
+                         fs_hz, seed, shard (path relative to DIR), row; its metadata holds every
+                         shard's SHA-256 (written last, SHA256SUMS then removed)
     README.md            the dataset card
 
 A directory is taken when it is new or empty; one that holds this spec's dataset only with
-``resume``; anything else is refused before any work.
+``resume``; anything else is refused before any work. Every file is written inside ``DIR`` and
+never through a link (:mod:`bearing_ros.io.files`): a ``shards`` folder that is a link is
+refused, a shard that is a link is made again in its place.
+
+Resume keeps a shard only when its identity, page checksums and lengths are right and its bytes
+have the SHA-256 recorded when it was made (SHA256SUMS, or the manifest of a complete dataset).
+A shard with no recorded hash (a dataset made before hashes were kept) is checked the other ways
+only, and its hash recorded from then on: :attr:`Existing.unhashed` counts them.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import re
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..io.files import write_replacing
 from .plan import Plan
-from .shard import META_KEY, Settings, ShardError, read_identity, verify_shard, write_table
+from .shard import (META_KEY, Settings, ShardError, file_sha256, read_identity, verify_shard,
+                    write_table)
 from .spec import QUANTITIES, Spec, SpecError, dump_spec, load_spec
 
 SPEC_NAME, MANIFEST_NAME, CARD_NAME, SHARD_DIR = "spec.yaml", "manifest.parquet", "README.md", \
     "shards"
+HASHES_NAME = "SHA256SUMS"
+"""In ``shards/`` while a dataset is made: ``<sha256>  <shard file name>`` a line."""
+HASH_KEY = "shard_sha256"
+"""The manifest metadata's list of every shard's SHA-256, in shard order."""
 
 
 class DatasetError(ValueError):
@@ -36,10 +54,17 @@ class DatasetError(ValueError):
 
 @dataclass
 class Existing:
-    """What a directory already holds of this dataset: verified shards, and those redone."""
+    """What a directory already holds of this dataset.
 
-    verified: set[int]
+    Attributes:
+        verified: shards kept, with their SHA-256 (recorded, or computed now: ``unhashed``).
+        redo: shards found but broken, to be made again (shard -> reason).
+        unhashed: verified shards that had no recorded hash.
+    """
+
+    verified: dict[int, str]
     redo: dict[int, str]
+    unhashed: set[int] = field(default_factory=set)
 
 
 def _first_difference(a: dict[str, Any], b: dict[str, Any]) -> str:
@@ -60,8 +85,12 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
     spec = plan.spec
     if out_dir.exists() and not out_dir.is_dir():
         raise DatasetError(f"{out_dir}: exists and is not a directory")
+    shard_dir = out_dir / SHARD_DIR
+    if shard_dir.is_symlink() or (shard_dir.exists() and not shard_dir.is_dir()):
+        raise DatasetError(f"{shard_dir}: a link or a file, not the dataset's own folder; a "
+                           "dataset's files stay in its directory")
     if not out_dir.exists() or not any(out_dir.iterdir()):
-        return Existing(set(), {})
+        return Existing({}, {})
     copy = out_dir / SPEC_NAME
     if not copy.is_file():
         raise DatasetError(f"{out_dir}: not empty and holds no dataset (no {SPEC_NAME}); "
@@ -75,7 +104,7 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
         raise DatasetError(f"{out_dir} holds another dataset (its {SPEC_NAME} differs in {key!r});"
                            " choose another directory")
     names = [plan.shard_name(k) for k in range(len(plan.shards))]
-    present = [k for k, name in enumerate(names) if (out_dir / name).exists()]
+    present = [k for k, name in enumerate(names) if os.path.lexists(out_dir / name)]
     if not resume:
         state = "complete" if (out_dir / MANIFEST_NAME).exists() else \
             f"{len(present)} of {len(names)} shards done"
@@ -92,17 +121,58 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
                     f"has {settings.identity()[key]!r}; resume with the same "
                     f"{'--dtype' if key == 'dtype' else 'bearing_ros version'} or use a new "
                     "directory")
-    verified: set[int] = set()
-    redo: dict[int, str] = {}
+    recorded = recorded_hashes(out_dir, len(names))
+    existing = Existing({}, {})
     for k in present:
+        path = out_dir / names[k]
         try:
-            verify_shard(out_dir / names[k], settings, plan.shards[k])
-            verified.add(k)
-        except ShardError as exc:
-            redo[k] = str(exc)
-    for stale in (out_dir / SHARD_DIR).glob(".*.tmp"):  # a run killed mid-write
+            if path.is_symlink():
+                raise ShardError(f"{names[k]}: a link, not a shard file (made again in its "
+                                 "place)")
+            verify_shard(path, settings, plan.shards[k])
+            digest = file_sha256(path)
+        except (ShardError, OSError) as exc:
+            existing.redo[k] = str(exc) if isinstance(exc, ShardError) else \
+                f"{names[k]}: unreadable ({exc.strerror or exc})"
+            continue
+        if k not in recorded:
+            existing.unhashed.add(k)
+        elif digest != recorded[k]:
+            existing.redo[k] = (f"{names[k]}: its bytes are not the ones written (SHA-256 "
+                                f"{digest[:12]}..., recorded {recorded[k][:12]}...)")
+            continue
+        existing.verified[k] = digest
+    for stale in shard_dir.glob(".*.tmp"):  # a run killed mid-write
         stale.unlink()
-    return Existing(verified, redo)
+    return existing
+
+
+def recorded_hashes(out_dir: Path, shards: int) -> dict[int, str]:
+    """The SHA-256 recorded for each shard when it was made: ``shards/SHA256SUMS`` of a run
+    in progress (or stopped), else the manifest's; shards without one are absent."""
+    journal = out_dir / SHARD_DIR / HASHES_NAME
+    if journal.is_file() and not journal.is_symlink():
+        found = {}
+        for line in journal.read_text(encoding="utf-8", errors="replace").splitlines():
+            digest, _, name = line.partition("  ")
+            match = re.fullmatch(r"shard-(\d+)\.parquet", name)
+            if match and re.fullmatch(r"[0-9a-f]{64}", digest):
+                found[int(match.group(1))] = digest
+        return found
+    try:
+        identity = read_identity(out_dir / MANIFEST_NAME)
+    except ShardError:
+        return {}
+    digests = identity.get(HASH_KEY)
+    if not isinstance(digests, list) or len(digests) != shards:
+        return {}
+    return {k: d for k, d in enumerate(digests) if isinstance(d, str)}
+
+
+def record_hashes(out_dir: Path, plan: Plan, digests: dict[int, str]) -> None:
+    """Write ``shards/SHA256SUMS`` with the SHA-256 of every shard in ``digests``."""
+    lines = [f"{digests[k]}  {Path(plan.shard_name(k)).name}\n" for k in sorted(digests)]
+    write_replacing(out_dir / SHARD_DIR / HASHES_NAME, "".join(lines))
 
 
 def _identity_or_none(path: Path) -> dict[str, Any] | None:
@@ -117,14 +187,13 @@ def start(out_dir: Path, spec: Spec) -> None:
     (out_dir / SHARD_DIR).mkdir(parents=True, exist_ok=True)
     copy = out_dir / SPEC_NAME
     if not copy.exists():
-        tmp = copy.with_name(f".{SPEC_NAME}.tmp")
-        tmp.write_text(spec.text or dump_spec(spec))
-        tmp.replace(copy)
+        write_replacing(copy, spec.text or dump_spec(spec))
 
 
-def manifest_table(plan: Plan, settings: Settings) -> Any:
+def manifest_table(plan: Plan, settings: Settings, digests: dict[int, str]) -> Any:
     """One row per record (ordered by record_id): record_id, condition, every quantity,
-    duration_s, fs_hz, seed, shard (relative path) and row."""
+    duration_s, fs_hz, seed, shard (relative path) and row; every shard's SHA-256 (``digests``)
+    in its metadata."""
     import pyarrow as pa
 
     n = len(plan)
@@ -146,17 +215,17 @@ def manifest_table(plan: Plan, settings: Settings) -> Any:
     }
     identity = {**settings.identity(), "spec": plan.spec.canonical(), "records": n,
                 "shards": len(plan.shards), "bearing": settings.bearing,
-                "settle_s": settings.settle_s, "indicators": settings.indicators}
+                "settle_s": settings.settle_s, "indicators": settings.indicators,
+                HASH_KEY: [digests[k] for k in range(len(plan.shards))]}
     return pa.table(columns).replace_schema_metadata({META_KEY: json.dumps(identity)})
 
 
-def finish(out_dir: Path, plan: Plan, settings: Settings) -> None:
-    """Write the manifest and the card: the dataset is complete."""
-    write_table(manifest_table(plan, settings), out_dir / MANIFEST_NAME)
-    card = out_dir / CARD_NAME
-    tmp = card.with_name(f".{CARD_NAME}.tmp")
-    tmp.write_text(card_text(plan, settings, out_dir.name))
-    tmp.replace(card)
+def finish(out_dir: Path, plan: Plan, settings: Settings, digests: dict[int, str]) -> None:
+    """Write the manifest (with every shard's SHA-256) and the card, then remove
+    ``SHA256SUMS``: the dataset is complete."""
+    write_table(manifest_table(plan, settings, digests), out_dir / MANIFEST_NAME)
+    write_replacing(out_dir / CARD_NAME, card_text(plan, settings, out_dir.name))
+    (out_dir / SHARD_DIR / HASHES_NAME).unlink(missing_ok=True)
 
 
 def _describe(spec: Spec, q: str) -> str:
@@ -229,7 +298,8 @@ Fixed (from `{SPEC_NAME}` or the model's defaults): \
 ## Files
 
 - `manifest.parquet`: one row per record: `record_id`, `condition`, every quantity, `duration_s`,
-  `fs_hz`, `seed`, `shard` (path relative to this directory), `row`.
+  `fs_hz`, `seed`, `shard` (path relative to this directory), `row`; its Parquet metadata
+  (`bearing_ros.dataset`, JSON) holds the spec and every shard's SHA-256 (`{HASH_KEY}`).
 - `shards/*.parquet`: `record_id`, `x`, `y`{indicators}
 
 Read it with `bearing_ros.dataset.open(DIR)` or any Parquet reader.

@@ -2,17 +2,19 @@
 as a table, and shard-by-shard iteration with bounded memory (for PyTorch, see the README).
 
 Only complete datasets open (the manifest is written last). Tables are pyarrow; ``to_pandas()`` of
-any of them gives pandas (installed separately).
+any of them gives pandas (installed separately). A manifest naming a shard outside the dataset
+(an absolute path, ``..``, or a link leading out) is refused, naming the row.
 """
 
 from __future__ import annotations
 
 import json
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import Any, Iterator, Sequence
 
 import numpy as np
 
+from ..io.files import within
 from .layout import MANIFEST_NAME, DatasetError
 from .shard import FORMAT, META_KEY, SIGNAL_COLUMNS
 
@@ -57,6 +59,11 @@ class Dataset:
                                f"reads {FORMAT}")
         self._shard = self.manifest.column("shard").to_numpy(zero_copy_only=False).astype(str)
         self._row = self.manifest.column("row").to_numpy()
+        for name in self.shards():
+            if self._outside(name):
+                row = int(np.flatnonzero(self._shard == name)[0])
+                raise DatasetError(f"{file}: row {row} names shard {name!r}, outside the "
+                                   "dataset (absolute, '..' or a link leading out): not read")
 
     def __len__(self) -> int:
         return self.manifest.num_rows
@@ -77,10 +84,22 @@ class Dataset:
         """Shard paths relative to the directory, in order of first appearance."""
         return list(dict.fromkeys(self._shard.tolist()))
 
+    def _outside(self, name: str) -> bool:
+        """Whether shard path ``name`` leads out of the dataset's directory."""
+        relative = PurePosixPath(name)
+        return relative.is_absolute() or ".." in relative.parts or Path(name).is_absolute() \
+            or not within(self.path / name, self.path)
+
     def read_shard(self, name: str, columns: Sequence[str] | None = None) -> Any:
-        """One shard as a pyarrow Table (all columns, or ``columns``)."""
+        """One shard as a pyarrow Table (all columns, or ``columns``).
+
+        Raises:
+            DatasetError: for a path that leads out of the dataset.
+        """
         import pyarrow.parquet as pq
 
+        if self._outside(name):
+            raise DatasetError(f"{name!r}: outside the dataset {self.path}: not read")
         return pq.read_table(self.path / name, columns=list(columns) if columns else None)
 
     def iter_shards(self, columns: Sequence[str] | None = None) -> Iterator[Any]:

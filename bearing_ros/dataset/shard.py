@@ -16,12 +16,15 @@ with the default settings) on the vertical axis ``y`` as stored.
 
 A shard is written to a temporary name, flushed to disk and renamed, with Parquet page checksums
 and its identity (spec fingerprint, code hash, dtype, record ids) in the file's metadata, so a
-killed run leaves whole shards or none, and :func:`verify_shard` can tell a good one.
+killed run leaves whole shards or none, and :func:`verify_shard` can tell a good one; the
+SHA-256 of its bytes goes back to the client, which records it (:mod:`.layout`), so that a shard
+rewritten later, even with valid metadata, is told apart.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import os
 import time
@@ -33,6 +36,7 @@ import numpy as np
 
 from ..analysis.calibration import source_hash
 from ..analysis.diagnostics import DiagnosticsConfig, analyze, feature_names
+from ..io.files import replacing
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
@@ -203,26 +207,31 @@ def shard_table(task: ShardTask, signals: np.ndarray) -> Any:
     return pa.table(columns).replace_schema_metadata({META_KEY: json.dumps(identity)})
 
 
-def write_table(table: Any, path: Path) -> None:
-    """Write a Parquet file atomically: temporary name, fsync, rename.
+def write_table(table: Any, path: Path) -> str:
+    """Write a Parquet file atomically (:func:`~bearing_ros.io.files.replacing`: a new
+    temporary file beside it, flushed to disk, renamed; never written through a link); the
+    SHA-256 of its bytes (hex).
 
     Signal columns without dictionary, byte-stream-split and zstd (about 15 % smaller than
     plain floats at the same speed); page checksums on.
     """
     import pyarrow.parquet as pq
 
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     split = [f"{name}.list.element" for name in SIGNAL_COLUMNS if name in table.column_names]
-    try:
-        pq.write_table(table, tmp, compression="zstd",
+    with replacing(path) as handle:
+        pq.write_table(table, handle, compression="zstd",
                        use_dictionary=[c for c in table.column_names if c not in split
                                        and c not in SIGNAL_COLUMNS],
                        use_byte_stream_split=split or False, write_page_checksum=True)
-        with open(tmp, "rb+") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+        handle.flush()
+        handle.seek(0)
+        return hashlib.file_digest(handle, "sha256").hexdigest()
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file's bytes (hex), as :func:`write_table` returns it."""
+    with path.open("rb") as handle:
+        return hashlib.file_digest(handle, "sha256").hexdigest()
 
 
 def run_shard(task: ShardTask, together: bool = False) -> dict[str, Any]:
@@ -230,9 +239,14 @@ def run_shard(task: ShardTask, together: bool = False) -> dict[str, Any]:
     :func:`simulate_rows`).
 
     Returns:
-        ``{"shard", "records", "pid", "simulate_s", "indicators_s", "write_s", "cpu_s"}``: the
-        wall time spent integrating (gain and noise included), on the indicators (and the
-        table), writing, and the CPU time of the whole task.
+        ``{"shard", "records", "pid", "sha256", "simulate_s", "indicators_s", "write_s",
+        "cpu_s"}``: the SHA-256 of the file written, the wall time spent integrating (gain and
+        noise included), on the indicators (and the table), writing, and the CPU time of the
+        whole task.
+
+    Raises:
+        RuntimeError: for a worker of other code, or a shard folder that is not where the
+            client resolved it (a link put in its path since).
     """
     t0, cpu0 = time.perf_counter(), time.process_time()
     if code_hash() != task.settings.code:
@@ -246,9 +260,11 @@ def run_shard(task: ShardTask, together: bool = False) -> dict[str, Any]:
     t2 = time.perf_counter()
     path = Path(task.path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    write_table(table, path)
+    if Path(os.path.realpath(path.parent)) != path.parent:
+        raise RuntimeError(f"{path.parent} leads elsewhere (a link in its path): not written")
+    digest = write_table(table, path)
     return {"shard": task.index, "records": int(task.record_id.size), "pid": os.getpid(),
-            "simulate_s": t1 - t0, "indicators_s": t2 - t1,
+            "sha256": digest, "simulate_s": t1 - t0, "indicators_s": t2 - t1,
             "write_s": time.perf_counter() - t2, "cpu_s": time.process_time() - cpu0}
 
 
