@@ -153,3 +153,29 @@ def test_the_package_imports_without_a_cycle_and_the_store_only_the_curve() -> N
             visit(name, ())
     prefix = "bearing_ros.analysis.calibration."
     assert {n for n in edges[prefix + "store"] if n.startswith(prefix)} == {prefix + "curve"}
+
+
+def test_the_disk_cache_never_writes_through_a_link(tmp_path) -> None:
+    """A link planted at a curve's name or its lock's (issue 25): the curve replaces the link,
+    the lock is not taken through it, neither target is touched."""
+    import numpy as np
+
+    from bearing_ros.analysis.calibration.curve import Curve
+    from bearing_ros.analysis.calibration.settings import CLEARANCE_INDICATORS
+    from bearing_ros.analysis.calibration.store import DiskStore
+
+    k, fine = len(CLEARANCE_INDICATORS), np.linspace(0.0, 40.0, 5)
+    curve = Curve("normal", np.array([0.0, 20.0, 40.0]), np.ones((3, k)), np.ones((3, k)),
+                  np.eye(k), fine, np.outer(1.0 + fine, np.ones(k)), np.ones((5, k)),
+                  np.zeros((5, k, 0)))
+    store = DiskStore(tmp_path / "cache")
+    victim, lock_victim = tmp_path / "victim.npz", tmp_path / "lock-victim"
+    victim.write_text("a user's file")
+    store.path("k").parent.mkdir(parents=True)
+    store.path("k").symlink_to(victim)
+    store.path("k").with_suffix(".lock").symlink_to(lock_victim)
+    with store.lock("k"):
+        store.put("k", curve)
+    assert victim.read_text() == "a user's file" and not lock_victim.exists()
+    assert not store.path("k").is_symlink()
+    assert Curve.load(store.path("k")).condition == "normal"

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -20,6 +18,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.interpolate import PchipInterpolator
 
+from ...io.files import replacing
 from .settings import CLEARANCE_INDICATORS
 
 SIGMA_FLOOR = {"rms": 0.01, "kurtosis": 0.01, "crest_factor": 0.01, "entropy": 0.002,
@@ -183,14 +182,14 @@ class Curve:
         return chi2_deviance(r, self._inv, self._logdet, gain_free)
 
     def save(self, path: Path) -> None:
-        """Write the curve to ``path`` (npz) atomically: a reader never sees half a file."""
+        """Write the curve to ``path`` (npz) atomically (a reader never sees half a file) and
+        never through a link (:func:`~bearing_ros.io.files.replacing`)."""
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp.npz")
-        np.savez(tmp, condition=self.condition, clearances_um=self.clearances_um,
-                 mean=self.mean, std=self.std, corr=self.corr, fine_um=self.fine_um,
-                 fine_mean=self.fine_mean, fine_std=self.fine_std, fine_jac=self.fine_jac,
-                 nuisances=json.dumps(list(self.nuisances)), gain_sigma=self.gain_sigma)
-        os.replace(tmp, path)
+        with replacing(path) as handle:
+            np.savez(handle, condition=self.condition, clearances_um=self.clearances_um,
+                     mean=self.mean, std=self.std, corr=self.corr, fine_um=self.fine_um,
+                     fine_mean=self.fine_mean, fine_std=self.fine_std, fine_jac=self.fine_jac,
+                     nuisances=json.dumps(list(self.nuisances)), gain_sigma=self.gain_sigma)
 
     @classmethod
     def load(cls, path: Path) -> "Curve":

@@ -26,7 +26,8 @@ PACKAGE = Path(__file__).resolve().parents[2]
 """The ``bearing_ros`` directory: the root the paths of :data:`CURVE_PATHS` are relative to."""
 
 CURVE_PATHS: tuple[str, ...] = ("physics", "analysis/calibration", "analysis/diagnostics.py",
-                                "analysis/order.py", "limits.py", "defaults.py", "config.py")
+                                "analysis/order.py", "limits.py", "defaults.py", "config.py",
+                                "io/files.py")
 """What a curve's values depend on, relative to :data:`PACKAGE`; a directory stands for every
 ``*.py`` file under it (:func:`source_files`).
 
@@ -39,7 +40,8 @@ CURVE_PATHS: tuple[str, ...] = ("physics", "analysis/calibration", "analysis/dia
   estimator and the monitors read curves but do not make them, and a change there would only
   make every curve again.
 - ``limits.py`` (the nuisance steps' and the model's ranges), ``defaults.py`` (the window's
-  default), ``config.py`` (how ``bearing.py`` reads the catalogue).
+  default), ``config.py`` (how ``bearing.py`` reads the catalogue), ``io/files.py`` (how a
+  curve and a baseline are written: imported, so hashed, though it changes no value).
 
 The catalogue ``config/bearings.yaml`` is not hashed: its values enter the key through the
 operating point's :class:`~bearing_ros.physics.bearing.Bearing`, which is all a curve takes

@@ -118,7 +118,8 @@ class DiskStore:
         writable: the only cost of not locking is a curve simulated twice)."""
         try:
             self.path(key).parent.mkdir(parents=True, exist_ok=True)
-            handle = open(self.path(key).with_suffix(".lock"), "a")
+            handle = os.fdopen(os.open(self.path(key).with_suffix(".lock"),  # never via a link
+                                       os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW, 0o666), "a")
         except OSError:
             yield
             return
