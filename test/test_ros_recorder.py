@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, String
 
@@ -215,6 +216,66 @@ def test_player_replays_a_bag_folder_but_not_its_diagnostics(stream, tmp_path,
         assert got == [str(i) for i in range(10)], player.log_path.read_text()
         replayed = [s for s in stream["statuses"] if s.name == "m"]  # diag_message's status
         assert len(replayed) == (10 if expect_status else 0), player.log_path.read_text()
+
+
+def test_overwrite_refuses_a_folder_that_is_no_bag_of_ours(stream, tmp_path, ros_nodes) -> None:
+    """``overwrite:=true`` trusted a garbage ``metadata.yaml`` and deleted the ``.mcap`` beside
+    it; now it is refused (exit 2, the reason in one line) and nothing is touched, and a bag of
+    ours is still replaced."""
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "metadata.yaml").write_text("my notes: not a bag\n")
+    (user / "take1.mcap").write_bytes(b"a user's recording")
+    ours = tmp_path / "ours"
+    writer = mcap_io.BagWriter(ours)
+    writer.close()
+    (ours / "ours_7.mcap").write_bytes(b"not named by its metadata.yaml")
+    def contents() -> dict[Path, bytes]:
+        return {p: p.read_bytes() for folder in (user, ours) for p in folder.iterdir()}
+
+    before = contents()
+    for output, words in ((user, "not rosbag2 bag metadata"), (ours, "does not name (ours_7")):
+        recorder = ros_nodes.start("recorder", "-p", f"output:={output}", "-p",
+                                   "overwrite:=true", expect_exit=2)
+        recorder.proc.wait(timeout=60)
+        assert recorder.stop() == 2
+        lines = recorder.log_path.read_text().strip().splitlines()
+        assert len(lines) == 1 and words in lines[0] and "not overwritten" in lines[0], lines
+    assert contents() == before
+    (ours / "ours_7.mcap").unlink()
+    recorder = record_for(stream, 1.0, f"output:={ours}", "overwrite:=true", nodes=ros_nodes)
+    assert recorder.stop(signal.SIGINT) == 0, recorder.log_path.read_text()
+    assert rosbags_counts(ours)["/vibration"] > 0
+
+
+def test_player_skips_a_damaged_chunk_and_plays_the_rest(stream, tmp_path, ros_nodes) -> None:
+    """A zstd chunk with its frame header overwritten made every reader raise ZstdError; the
+    player replays every other chunk and says what it skipped."""
+    from test_log_damage import damage
+
+    whole, broken = tmp_path / "whole.mcap", tmp_path / "broken.mcap"
+    policy = mcap_io.ChunkPolicy(max_bytes=2000, compression="zstd")
+    with mcap_io.McapLogWriter(whole, policy) as writer:
+        writer.add_topic("/damaged_test", "std_msgs/msg/String", [mcap_io.QosProfile()])
+        for i in range(30):
+            writer.write("/damaged_test", serialize_message(String(data=f"{i:03d}" * 60)),
+                         10**9 + i * 10**7)
+    with whole.open("rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert len(chunks) >= 4
+    damage(whole, broken, chunks[1], 0, b"\xa5" * 8)
+    wanted = [m.data for m in mcap_io.McapLog(broken).messages()]
+    assert 0 < len(wanted) < 30
+    probe = stream["probe"]
+    got: list[str] = []
+    probe.node.create_subscription(String, "/damaged_test", lambda m: got.append(m.data),
+                                   reliable_qos(50))
+    player = ros_nodes.start("player", "-p", f"file:={broken}", "-p", "delay_s:=3.0")
+    probe.spin_until(lambda: player.proc.poll() is not None, 60, "the player to end")
+    assert player.stop() == 0, player.log_path.read_text()
+    probe.spin_for(0.5)
+    assert len(got) == len(wanted) and got[0] == "000" * 60, player.log_path.read_text()
+    assert "1 damaged chunk skipped (first: broken.mcap: chunk at byte" in player.output()
 
 
 @pytest.mark.slow
