@@ -27,7 +27,7 @@ from rosbags.rosbag2 import Reader
 from bearing_ros import cli
 from bearing_ros.io import mcap as mcap_io
 from bearing_ros.io.mcap.recover import recover
-from bearing_ros.io.mcap.writer import FileSink
+from bearing_ros.io.mcap.sink import FileSink
 
 from test_mcap_io import ARRAY, DIAG, LATCHED, STRING, diag_message, meta_message, \
     vibration_message

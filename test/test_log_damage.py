@@ -28,7 +28,7 @@ from bearing_ros import cli
 from bearing_ros.io import mcap as mcap_io
 from bearing_ros.io.files import replacing, write_replacing
 from bearing_ros.io.mcap.chunk import MAX_CHUNK_BYTES, ChunkDamage, chunk_records
-from bearing_ros.io.mcap.writer import MAGIC
+from bearing_ros.io.mcap.sink import MAGIC
 
 from test_bag import (add_stream_topics, mcap_indexed_counts, rosbags_counts, run_cli_json,
                       write_stream)

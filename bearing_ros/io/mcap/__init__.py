@@ -22,8 +22,9 @@ stream's two message types with NumPy; :mod:`.vibration` turns a log back into t
 stream with its metadata; :mod:`.inspect` summarises a log and :mod:`.recover` rebuilds a valid,
 indexed one from a cut or damaged one.
 
-Modules: ``qos``, ``definitions``, ``metadata``, ``writer``, ``bag``, ``reader``, ``cdr``,
-``vibration``, ``inspect``, ``recover``. They import the ``mcap`` package, PyYAML, NumPy and
+Modules: ``qos``, ``definitions``, ``metadata``, ``sink`` (the output file), ``writer``, ``bag``,
+``chunk`` (a chunk's records, checked and bounded), ``reader``, ``cdr``, ``vibration``,
+``inspect``, ``recover``. They import the ``mcap`` package, PyYAML, NumPy and
 :mod:`bearing_ros.io.stream`; never rclpy.
 """
 

@@ -26,7 +26,7 @@ from .chunk import ChunkDamage, chunk_records
 from .definitions import LogError
 from .metadata import parse_metadata, read_metadata_yaml
 from .qos import QosProfile, parse_qos_profiles
-from .writer import MAGIC
+from .sink import MAGIC
 
 _DAMAGE = (McapError, struct.error, EOFError, ValueError, OSError, RuntimeError)
 """What a damaged or cut record raises in the mcap package's reader."""
