@@ -191,3 +191,16 @@ def test_arrays_claiming_absurd_sizes_are_refused_before_they_are_read(tmp_path,
     peaks = [int(subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True,
                                 text=True, check=True).stdout) / 1024 for p in (bomb, huge)]
     assert max(peaks) < 300, peaks  # MiB: nothing of the claimed sizes is allocated
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_a_record_is_never_written_through_a_link(tmp_path, suffix) -> None:
+    """``simulate -o LINK``: the record replaces the link, the link's target is untouched."""
+    target, link = tmp_path / f"users{suffix}", tmp_path / f"out{suffix}"
+    target.write_text("a user's file")
+    link.symlink_to(target)
+    accel = np.random.default_rng(1).standard_normal((2, 40))
+    write_record(link, accel, FS, {"fs_hz": FS})
+    assert target.read_text() == "a user's file" and not link.is_symlink()
+    assert np.allclose(read_record(link).channels["y"], accel[1], rtol=1e-8)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([target.name, link.name])

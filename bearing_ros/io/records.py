@@ -23,6 +23,7 @@ from typing import IO, Any, Mapping
 
 import numpy as np
 
+from .files import replacing
 from .stream import CHANNELS
 
 STANDARD_GRAVITY = 9.80665
@@ -338,6 +339,9 @@ def write_record(path: Path, accel_m_s2: np.ndarray, fs_hz: float, meta: Mapping
     """Write both axes (2, n), m/s^2, with their metadata (and the shaft speed of every sample,
     rev/min, when given) to ``.npz`` or ``.csv``.
 
+    The file is written whole or not at all, never through a link (a link at ``path`` is
+    replaced, its target untouched: :func:`~bearing_ros.io.files.replacing`).
+
     Raises:
         ValueError: for another suffix or a speed of another length, or naming the file when it
             cannot be written.
@@ -351,13 +355,15 @@ def write_record(path: Path, accel_m_s2: np.ndarray, fs_hz: float, meta: Mapping
     t = np.arange(accel_m_s2.shape[1]) / fs_hz
     extra = {} if speed_rpm is None else {SPEED_FIELD: np.asarray(speed_rpm, float)}
     try:
-        if suffix == ".npz":
-            np.savez(path, accel_m_s2=accel_m_s2, t_s=t, fs_hz=fs_hz, meta_json=json.dumps(meta),
-                     **extra)
-        else:
-            header = "# " + json.dumps(meta) + "\nt_s,x_r_m_s2,y_r_m_s2" + "".join(
-                "," + name for name in extra)
-            np.savetxt(path, np.column_stack([t, accel_m_s2.T, *extra.values()]), delimiter=",",
-                       header=header, comments="", fmt="%.9g")
+        with replacing(path) as handle:  # whole or not at all; a link at the name replaced
+            if suffix == ".npz":
+                np.savez(handle, accel_m_s2=accel_m_s2, t_s=t, fs_hz=fs_hz,
+                         meta_json=json.dumps(meta), **extra)
+            else:
+                header = "# " + json.dumps(meta) + "\nt_s,x_r_m_s2,y_r_m_s2" + "".join(
+                    "," + name for name in extra)
+                np.savetxt(handle, np.column_stack([t, accel_m_s2.T, *extra.values()]),
+                           delimiter=",", header=header, comments="", fmt="%.9g",
+                           encoding="utf-8")
     except OSError as exc:
         raise ValueError(f"cannot write {path}: {exc.strerror}") from exc
