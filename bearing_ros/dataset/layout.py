@@ -111,6 +111,8 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
         raise DatasetError(f"{out_dir} already holds this dataset ({state}); --resume verifies "
                            "it and makes what is missing")
     for k in present:
+        if (out_dir / names[k]).is_symlink():  # not read: made again in its place below
+            continue
         identity = _identity_or_none(out_dir / names[k])
         if identity is None:
             continue
@@ -121,7 +123,7 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
                     f"has {settings.identity()[key]!r}; resume with the same "
                     f"{'--dtype' if key == 'dtype' else 'bearing_ros version'} or use a new "
                     "directory")
-    recorded = recorded_hashes(out_dir, len(names))
+    recorded = recorded_hashes(out_dir, names)
     existing = Existing({}, {})
     for k in present:
         path = out_dir / names[k]
@@ -147,24 +149,25 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
     return existing
 
 
-def recorded_hashes(out_dir: Path, shards: int) -> dict[int, str]:
-    """The SHA-256 recorded for each shard when it was made: ``shards/SHA256SUMS`` of a run
-    in progress (or stopped), else the manifest's; shards without one are absent."""
+def recorded_hashes(out_dir: Path, names: list[str]) -> dict[int, str]:
+    """The SHA-256 recorded for each shard (``names``: their paths relative to ``out_dir``, in
+    shard order) when it was made: ``shards/SHA256SUMS`` of a run in progress (or stopped),
+    else the manifest's; shards without one are absent."""
     journal = out_dir / SHARD_DIR / HASHES_NAME
     if journal.is_file() and not journal.is_symlink():
+        index = {Path(name).name: k for k, name in enumerate(names)}
         found = {}
         for line in journal.read_text(encoding="utf-8", errors="replace").splitlines():
             digest, _, name = line.partition("  ")
-            match = re.fullmatch(r"shard-(\d+)\.parquet", name)
-            if match and re.fullmatch(r"[0-9a-f]{64}", digest):
-                found[int(match.group(1))] = digest
+            if name in index and re.fullmatch(r"[0-9a-f]{64}", digest):
+                found[index[name]] = digest
         return found
     try:
         identity = read_identity(out_dir / MANIFEST_NAME)
     except ShardError:
         return {}
     digests = identity.get(HASH_KEY)
-    if not isinstance(digests, list) or len(digests) != shards:
+    if not isinstance(digests, list) or len(digests) != len(names):
         return {}
     return {k: d for k, d in enumerate(digests) if isinstance(d, str)}
 

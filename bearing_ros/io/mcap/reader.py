@@ -5,8 +5,7 @@ It needs no summary, so it reads complete, truncated and damaged files alike, as
 disk delivers: a chunk whose size, CRC, compression or records are broken is skipped and
 counted (:mod:`.chunk`: checked whole before any of its records is handed on, in memory of a
 few blocks whatever its size), a file that ends inside a record ends there (:class:`FileScan`
-says what was met). :meth:`McapLog.read_topics`
-uses the summaries when every file has one.
+says what was met). :meth:`McapLog.read_topics` uses the summaries when every file has one.
 """
 
 from __future__ import annotations
