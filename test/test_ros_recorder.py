@@ -158,7 +158,9 @@ def test_full_disk_stops_with_exact_counts(stream, small_disk, ros_nodes) -> Non
     recorder = ros_nodes.start("recorder", "-p", f"output:={folder}", expect_exit=1)
     values = wait_failure(stream, recorder)
     counts, _ = metadata_counts(folder)
-    assert rosbags_counts(folder) == counts  # readable up to the failure, as it says
+    # readable up to the failure, as it says (rosbags names only topics with messages: the
+    # simulator's once-a-second /diagnostics may have none yet when the disk is full)
+    assert rosbags_counts(folder) == {topic: n for topic, n in counts.items() if n}
     assert int(values["messages_written"]) == sum(counts.values()) > 0
     assert int(values["messages_lost"]) > 0 and values["summary_written"] == "true"
     seqs = vibration_sequences(folder)
