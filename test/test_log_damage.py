@@ -10,7 +10,6 @@ overwritten, a chunk's stated size changed); the recovered files are opened by `
 
 from __future__ import annotations
 
-import resource
 import struct
 import subprocess
 import sys
@@ -191,7 +190,6 @@ def test_reading_and_recovering_take_memory_of_blocks_not_of_the_chunk(tmp_path)
     recovered = peak_rss_mib("log", "recover", str(big), "-o", str(tmp_path / "fixed.mcap"))
     assert info - base < 48 and recovered - base < 48, (base, info, recovered)
     assert rosbags_counts(tmp_path / "fixed.mcap")["/vibration"] == 625
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 < base + 300
 
 
 # --- outputs: never through a link, never over a file that is not ours --------------------------

@@ -184,10 +184,11 @@ def test_arrays_claiming_absurd_sizes_are_refused_before_they_are_read(tmp_path,
         err = one_line_error(capsys, str(path), "--fs", "25600", "--rpm", "1500")
         assert f"{path}: cannot read (" in err and words in err, err
     # the peak RSS of a process reading them (before issue 25, the bomb's was 1.34 GB)
-    code = ("import resource, sys; from pathlib import Path; "
+    code = ("import sys; from pathlib import Path; "
             "from bearing_ros.io.records import read_record\n"
             "try:\n    read_record(Path(sys.argv[1]))\nexcept ValueError:\n    pass\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print(next(line.split()[1] for line in open('/proc/self/status') "
+            "if line.startswith('VmHWM:')))")  # kB; ru_maxrss would carry the parent's peak
     peaks = [int(subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True,
                                 text=True, check=True).stdout) / 1024 for p in (bomb, huge)]
     assert max(peaks) < 300, peaks  # MiB: nothing of the claimed sizes is allocated
