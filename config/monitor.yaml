@@ -1,5 +1,5 @@
 # Parameters of the monitor node (`--ros-args --params-file config/monitor.yaml`).
-# These are the node's defaults (the simulator's for the stream, stream_monitor.MonitorSettings
+# These are the node's defaults (the simulator's for the stream, stream_facts.MonitorSettings
 # for the rest); test/test_ros_config.py keeps them equal. fs_hz ... defect_depth_mm only hold
 # until stream metadata arrives, or always with use_stream_meta: false (a real sensor).
 /**:

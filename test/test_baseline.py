@@ -133,18 +133,22 @@ def test_the_monitor_marks_the_next_window_and_keeps_the_old_baseline_on_refusal
     monitor = RollingMonitor(FS, B6206, RPM, LOAD_N, 1.0, 0.5, noise_rms=NOISE_RMS,
                              calibrator=small_calibrator(), structure=Structure())
     monitor.mark_baseline(12.5, source="measured")
-    first = monitor.push(rig_record("outer", 12.5, 31, duration_s=1.0))
+    pushed = monitor.push(rig_record("outer", 12.5, 31, duration_s=1.0))
+    first = pushed.reports
     assert len(first) == 1 and first[0].baseline is not None
     assert any(r.startswith("baseline set (measured): 12.5 um, outer") for r in first[0].reasons)
     kept = monitor.baseline
-    assert monitor.news and monitor.news[-1].startswith("baseline set")
+    assert pushed.changes and pushed.changes[-1].startswith("baseline set")
+    assert not pushed.notices
     monitor.mark_baseline(400.0)  # beyond the calibration: the model refuses that window
     worn = rig_record("outer", 47.5, 32, duration_s=2.0)  # later: a stream of its own
-    refused = monitor.push(worn[:int(FS)], first_sample=int(100 * FS))
+    pushed = monitor.push(worn[:int(FS)], first_sample=int(100 * FS))
+    refused = pushed.reports
     assert any(r.startswith("baseline refused") for r in refused[0].reasons)
-    assert monitor.refused and monitor.refused[-1].startswith("baseline refused")
+    assert pushed.notices and pushed.notices[-1].startswith("baseline refused")
+    assert not pushed.changes
     assert monitor.baseline is kept
-    later = monitor.push(worn[int(FS):], first_sample=int(101 * FS))
+    later = monitor.push(worn[int(FS):], first_sample=int(101 * FS)).reports
     assert later and all(r.baseline is None for r in later)  # only the marked window carries it
     for r in later:  # relative to the baseline: the truth inside an interval < 30 um wide
         assert r.clearance_um_low <= 47.5 <= r.clearance_um_high and width(r) < 30.0
@@ -158,7 +162,9 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
     """``StreamMonitor.set_baseline`` as the node calls it: a class with no bearing known yet (no
     metadata, no fallback) is refused; a number marks the first judged window, the change says
     so, later updates name the baseline; ``""`` drops it."""
-    from bearing_ros.analysis.stream_monitor import MonitorSettings, StreamFacts, StreamMonitor
+    from bearing_ros.analysis.status import Events
+    from bearing_ros.analysis.stream_facts import MonitorSettings, StreamFacts
+    from bearing_ros.analysis.stream_monitor import StreamMonitor
     from bearing_ros.io.stream import Chunk
 
     with pytest.raises(ValueError, match="needs the bearing"):
@@ -168,15 +174,16 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
     monitor.set_baseline("12.5")
     x = rig_record("outer", 12.5, 31, duration_s=1.5)
     n = int(0.1 * FS)
-    updates = []
+    events = Events()
     for k in range(x.size // n):
         monitor.arrived()
-        updates += monitor.chunk(Chunk(k * n, k, np.vstack([x[k * n:(k + 1) * n]] * 2)))
+        events += monitor.chunk(Chunk(k * n, k, np.vstack([x[k * n:(k + 1) * n]] * 2)))
+    updates = events.updates
     assert len(updates) == 2
     assert updates[0].report.baseline is not None and updates[1].report.baseline is None
     assert all(u.baseline.startswith("12.5 um, outer") for u in updates)
-    assert any(line.startswith("baseline set (measured)") for line in monitor.changes)
-    assert not monitor.notices  # a baseline set is no trouble
+    assert any(line.startswith("baseline set (measured)") for line in events.changes)
+    assert not events.notices  # a baseline set is no trouble
     monitor.set_baseline("")
     assert monitor.baseline is None
 

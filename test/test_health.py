@@ -199,7 +199,7 @@ def test_rolling_monitor_follows_the_stream() -> None:
                                calibrator=small_calibrator())
     reports = []
     for i in range(0, x.size, 2560):  # 0.1 s chunks, as the simulator node sends them
-        reports += monitor.push(x[i:i + 2560], first_sample=i)
+        reports += monitor.push(x[i:i + 2560], first_sample=i).reports
     assert [r.end_sample for r in reports] == [25600 + k * 6400 for k in range(5)]
     for r in reports:
         assert r.fault == "outer"
@@ -207,7 +207,7 @@ def test_rolling_monitor_follows_the_stream() -> None:
     with pytest.raises(ValueError, match="cannot change"):
         monitor.set_operating(clearance_um=10.0)
     monitor.set_operating(rpm=1600.0)  # a new speed restarts the window
-    assert monitor.push(x[:6400]) == []
+    assert monitor.push(x[:6400]).reports == []
     assert monitor.point.rpm == 1600.0
 
 

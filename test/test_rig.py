@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from bearing_ros import cli
-from bearing_ros.analysis.stream_monitor import MonitorSettings, StreamFacts, StreamMonitor
+from bearing_ros.analysis.stream_facts import MonitorSettings, StreamFacts
+from bearing_ros.analysis.stream_monitor import StreamMonitor
 from bearing_ros.io import records
 from bearing_ros.io.stream import Chunk
 from bearing_ros.limits import LIMITS
@@ -106,8 +107,9 @@ def test_the_monitor_core_divides_by_the_assumed_gain() -> None:
         core = StreamMonitor(MonitorSettings(rig=Rig(sensor_gain=gain)), small_calibrator(),
                              fallback=facts)
         # flush: a stream's first chunk waits for a speed channel until the next chunk
-        updates = core.chunk(Chunk(0, 0, np.stack([x, x])[:, :int(FS)] * gain), 0) + core.flush()
-        reports.append(updates[-1].report)
+        events = core.chunk(Chunk(0, 0, np.stack([x, x])[:, :int(FS)] * gain), 0)
+        events += core.flush()
+        reports.append(events.updates[-1].report)
     assert reports[0].clearance_um == reports[1].clearance_um
     assert reports[0].features["kurtosis"] == pytest.approx(reports[1].features["kurtosis"])
 

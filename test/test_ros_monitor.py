@@ -23,7 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import Float64MultiArray, String
 
 from bearing_ros.analysis.calibration import Baseline
-from bearing_ros.analysis.stream_monitor import COUNTERS, status_name
+from bearing_ros.analysis.status import COUNTERS, status_name
 from bearing_ros.io import stream
 from bearing_ros.nodes.common import latched_qos, multiarray_layout, reliable_qos
 

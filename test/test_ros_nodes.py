@@ -28,7 +28,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, String
 
-from bearing_ros.analysis.stream_monitor import status_name
+from bearing_ros.analysis.status import status_name
 from bearing_ros.io import mcap as mcap_io
 from bearing_ros.io import stream
 from bearing_ros.io.stream import StreamMeta, parse_chunk

@@ -10,7 +10,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 
-from bearing_ros.analysis.stream_monitor import status_name
+from bearing_ros.analysis.status import status_name
 from bearing_ros.nodes.common import reliable_qos
 
 from rosproc import NodeSet, Probe, use_domain

@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
-from bearing_ros.analysis.stream_monitor import status_name
+from bearing_ros.analysis.status import status_name
 from bearing_ros.nodes.common import (HEALTH_LEVEL_TOPIC, HEALTH_SCALARS, health_topic,
                                       reliable_qos)
 

@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 
 from bearing_ros.analysis.estimator import HealthReport
-from bearing_ros.analysis.stream_monitor import (COUNTERS, HealthFilter, MonitorSettings,
-                                                 StreamFacts, StreamMonitor, status_name)
+from bearing_ros.analysis.health import HealthFilter
+from bearing_ros.analysis.status import COUNTERS, Events, status_name
+from bearing_ros.analysis.stream_facts import MonitorSettings, StreamFacts
+from bearing_ros.analysis.stream_monitor import StreamMonitor
 from bearing_ros.io.stream import Chunk, MalformedChunk, StreamMeta, layout_dims, parse_chunk
 from bearing_ros.physics.bearing import bearing_from_mapping, get_bearing
 from bearing_ros.physics.integrator import StreamingSimulator, simulate
@@ -50,8 +52,8 @@ def core(**settings) -> tuple[StreamMonitor, Clock]:
                          clock=clock), clock
 
 
-def feed(monitor: StreamMonitor, chunks, clock: Clock | None = None) -> list:
-    out = []
+def feed(monitor: StreamMonitor, chunks, clock: Clock | None = None) -> Events:
+    out = Events()
     for c in chunks:
         if clock is not None:
             clock.t += c.n / FS
@@ -74,7 +76,7 @@ def meta(first_sample: int = 0, stream_id: str = "run1", **operating) -> StreamM
 
 def test_in_order_stream_gives_an_update_per_hop() -> None:
     monitor, _ = core()
-    updates = feed(monitor, outer_chunks())
+    updates = feed(monitor, outer_chunks()).updates
     assert [u.end_sample for u in updates] == [25600 + k * 6400 for k in range(13)]
     assert all(u.report.fault == "outer" for u in updates)
     assert monitor.counters["dropped_samples"] == monitor.counters["reordered_chunks"] == 0
@@ -85,12 +87,12 @@ def test_a_swapped_pair_is_put_back_in_order() -> None:
     chunks = list(outer_chunks())
     chunks[12], chunks[13] = chunks[13], chunks[12]
     monitor, _ = core()
-    updates = feed(monitor, chunks)
+    events = feed(monitor, chunks)
     reference, _ = core()
-    assert judged(updates) == judged(feed(reference, outer_chunks()))
+    assert judged(events.updates) == judged(feed(reference, outer_chunks()).updates)
     assert monitor.counters["reordered_chunks"] == 1
     assert monitor.counters["dropped_samples"] == 0
-    assert monitor.notices == ["chunk seq=12 arrived after seq=13; put back in order; further "
+    assert events.notices == ["chunk seq=12 arrived after seq=13; put back in order; further "
                                "ones are only counted"]
 
 
@@ -98,23 +100,24 @@ def test_a_sequence_jump_with_no_sample_lost_counts_nothing() -> None:
     chunks = [Chunk(c.first_sample, c.sequence + (100 if c.sequence >= 10 else 0), c.samples)
               for c in outer_chunks()]
     monitor, _ = core()
-    updates = feed(monitor, chunks)
+    events = feed(monitor, chunks)
     reference, _ = core()
-    assert judged(updates) == judged(feed(reference, outer_chunks()))
-    assert monitor.counters["dropped_samples"] == 0 and not monitor.notices
+    assert judged(events.updates) == judged(feed(reference, outer_chunks()).updates)
+    assert monitor.counters["dropped_samples"] == 0 and not events.notices
 
 
 def test_a_hole_counts_its_samples_and_no_window_spans_it() -> None:
     chunks = list(outer_chunks())
     lost = chunks.pop(20)  # samples 51200..53760 never come
     monitor, _ = core()
-    updates = feed(monitor, chunks)
+    events = feed(monitor, chunks)
+    updates = events.updates
     assert monitor.counters["dropped_samples"] == N
     assert all(u.end_sample <= lost.first_sample or u.start_sample >= lost.first_sample + N
                for u in updates)
     # a full window after it, on the grid of hops (6400 samples)
     assert any(u.start_sample == 9 * 6400 for u in updates)
-    assert "2560 samples missing before chunk seq=21 (first sample 53760)" in monitor.notices[0]
+    assert "2560 samples missing before chunk seq=21 (first sample 53760)" in events.notices[0]
     # it turns up at last: it was late, not lost
     feed(monitor, [lost])
     assert monitor.counters["dropped_samples"] == 0
@@ -126,12 +129,12 @@ def test_duplicates_are_counted_and_skipped() -> None:
     chunks.insert(15, chunks[8])
     chunks.insert(16, chunks[16])  # the next chunk twice in a row
     monitor, _ = core()
-    updates = feed(monitor, chunks)
+    events = feed(monitor, chunks)
     reference, _ = core()
-    assert judged(updates) == judged(feed(reference, outer_chunks(20)))
+    assert judged(events.updates) == judged(feed(reference, outer_chunks(20)).updates)
     assert monitor.counters["duplicate_chunks"] == 2
     assert monitor.counters["dropped_samples"] == 0
-    assert len([n for n in monitor.notices if "received again" in n]) == 1  # once per kind
+    assert len([n for n in events.notices if "received again" in n]) == 1  # once per kind
 
 
 def test_bad_messages_are_counted_by_kind_once_each_with_their_seq() -> None:
@@ -142,21 +145,24 @@ def test_bad_messages_are_counted_by_kind_once_each_with_their_seq() -> None:
            (layout_dims(0, 9, 2), 0, np.array([1.0, 1e200, 0.0, 0.0])),   # out of range
            (layout_dims(0, 10, 2), 0, np.array([1.0, 1e200, 0.0, 0.0])),
            ([("axis", 2, 4)], 0, np.zeros(4))]                            # layout
+    notices = []
     for dims, offset, data in bad:
         with pytest.raises(MalformedChunk) as err:
             parse_chunk(dims, offset, data)
-        monitor.reject(err.value)
-    monitor.meta("{not json")
-    monitor.meta(json.dumps({**json.loads(meta().to_json()), "bearing": {"name": "x"}}))
-    monitor.meta(json.dumps({**json.loads(meta().to_json()), "noise_rms": -1.0}))
+        notices += monitor.reject(err.value).notices
+    notices += monitor.meta("{not json").notices
+    notices += monitor.meta(json.dumps({**json.loads(meta().to_json()),
+                                        "bearing": {"name": "x"}})).notices
+    notices += monitor.meta(json.dumps({**json.loads(meta().to_json()),
+                                        "noise_rms": -1.0})).notices
     assert {k: v for k, v in monitor.counters.items() if v} == {
         "malformed_chunks": 4, "nonfinite_chunks": 1, "malformed_meta": 3}
-    assert len(monitor.notices) == 5  # empty, nonfinite, range, layout, metadata
-    assert "seq=7" in monitor.notices[0] and "seq=8" in monitor.notices[1]
-    assert "seq=9" in monitor.notices[2] and "1e+200 m/s^2" in monitor.notices[2]
-    assert "seq=unknown" in monitor.notices[3]
+    assert len(notices) == 5  # empty, nonfinite, range, layout, metadata
+    assert "seq=7" in notices[0] and "seq=8" in notices[1]
+    assert "seq=9" in notices[2] and "1e+200 m/s^2" in notices[2]
+    assert "seq=unknown" in notices[3]
     # none of it disturbed the stream
-    assert len(feed(monitor, outer_chunks())) == 13
+    assert len(feed(monitor, outer_chunks()).updates) == 13
     assert good.shape == (2, N)
 
 
@@ -170,7 +176,7 @@ def test_metadata_holds_from_its_first_sample_and_every_fact_reaches_the_curves(
                                                      defect_depth_mm=0.05),
                                first_sample=20 * N, stream_id="run1", noise_rms=0.25)
     monitor.meta(change)  # announced before it holds
-    updates = feed(monitor, outer_chunks())
+    updates = feed(monitor, outer_chunks()).updates
     before = [u for u in updates if u.end_sample <= 20 * N]
     after = [u for u in updates if u.end_sample > 20 * N]
     assert before and after
@@ -191,22 +197,22 @@ def test_a_source_restart_and_a_new_run_restart_the_window() -> None:
     restart = StreamMeta.create(FS, B6206, Operating(condition="outer"), first_sample=15 * N,
                                 stream_id="run1", noise_rms=0.5, continuous=False)
     monitor.meta(restart)
-    updates = feed(monitor, chunks[:25])
+    updates = feed(monitor, chunks[:25]).updates
     assert all(u.end_sample <= 15 * N or u.start_sample >= 15 * N for u in updates)
     # the source starts again (new run, clock back at 0); a change it announced for later dies
     monitor.meta(meta(first_sample=30 * N, rpm=1800.0))
     monitor.meta(meta(stream_id="run2"))
-    again = feed(monitor, chunks[:13])
+    again = feed(monitor, chunks[:13]).updates
     assert [u.end_sample for u in again] == [25600, 32000]
     assert monitor.counters["stream_starts"] == 2 and monitor.counters["duplicate_chunks"] == 0
-    assert all(u.facts.rpm == 1500.0 for u in again + feed(monitor, chunks[13:]))
+    assert all(u.facts.rpm == 1500.0 for u in again + feed(monitor, chunks[13:]).updates)
 
 
 def test_receivers_that_joined_at_different_chunks_judge_the_same_windows() -> None:
     early, _ = core()
     late, _ = core()
-    first = {u.end_sample: u for u in feed(early, outer_chunks())}
-    second = feed(late, outer_chunks()[3:])
+    first = {u.end_sample: u for u in feed(early, outer_chunks()).updates}
+    second = feed(late, outer_chunks()[3:]).updates
 
     def window(u) -> dict:
         """What the window says (not the receiver's history: counters, the filtered level)."""
@@ -219,7 +225,8 @@ def test_a_new_run_whose_first_chunks_were_lost_is_still_a_new_run() -> None:
     chunks = outer_chunks()
     monitor, _ = core()
     feed(monitor, chunks)
-    again = feed(monitor, chunks[11:])  # the source restarted; its first 11 chunks never came
+    # the source restarted; its first 11 chunks never came
+    again = feed(monitor, chunks[11:]).updates
     assert monitor.counters["stream_starts"] == 2 and monitor.counters["duplicate_chunks"] == 0
     assert again[0].start_sample == 5 * 6400  # the first hop boundary after sample 28160
 
@@ -229,12 +236,13 @@ def test_an_oversized_chunk_is_refused_in_one_line_and_the_stream_goes_on() -> N
     monitor, _ = core(max_chunk_s=0.5)
     feed(monitor, chunks[:10])
     big = Chunk(10 * N, 10, np.hstack([c.samples for c in chunks[10:20]]))  # 1 s
-    assert monitor.chunk(big) == []
+    refused = monitor.chunk(big)
+    assert refused.updates == []
     assert monitor.counters["oversized_chunks"] == 1
-    assert monitor.notices[-1].startswith("refused chunk seq=10: 25600 samples per axis (1 s), "
+    assert refused.notices[-1].startswith("refused chunk seq=10: 25600 samples per axis (1 s), "
                                           "more than max_chunk_s = 0.5 s")
     later = [Chunk(c.first_sample, c.sequence - 9, c.samples) for c in chunks[20:]]
-    updates = feed(monitor, later)
+    updates = feed(monitor, later).updates
     assert monitor.counters["dropped_samples"] == 0
     assert updates[0].start_sample == 20 * N  # a full window after the refused one
 
@@ -270,14 +278,14 @@ def test_a_dead_sensor_is_stale_within_two_hops_and_never_judged() -> None:
     chunks = list(outer_chunks())
     dead = [Chunk(c.first_sample, c.sequence, np.zeros((2, N))) for c in chunks[15:25]]
     monitor, clock = core()
-    updates = feed(monitor, chunks[:15], clock)
+    updates = feed(monitor, chunks[:15], clock).updates
     assert monitor.status().level == "OK"
     feed(monitor, dead[:5], clock)
     clock.t += 0.01
     status = monitor.status()
     assert status.key == ("STALE", "constant")  # two hops after the last update
     assert status.message == "the signal is constant from sample 38400 on (dead sensor?)"
-    updates += feed(monitor, dead[5:] + chunks[25:], clock)
+    updates += feed(monitor, dead[5:] + chunks[25:], clock).updates
     # no window holds a dead sample; the first after it starts on the hop grid
     assert all(u.end_sample <= 15 * N or u.start_sample >= 25 * N for u in updates)
     assert [u.start_sample for u in updates if u.start_sample >= 25 * N][0] == 10 * 6400
@@ -336,7 +344,7 @@ def test_the_estimate_follows_the_stream_with_the_model() -> None:
     monitor = StreamMonitor(MonitorSettings(hysteresis_updates=3), small_calibrator(),
                             fallback=FACTS)
     monitor.meta(meta())
-    updates = feed(monitor, outer_chunks())
+    updates = feed(monitor, outer_chunks()).updates
     assert [u.level for u in updates][-3:] == ["ERROR"] * 3
     # the interval is marginalised over what the rig may be off in: honest, not tight
     assert all(u.report.fault == "outer" and abs(u.report.clearance_um - 20.0) <= 20.0
@@ -374,13 +382,13 @@ def test_a_speed_channel_beside_the_chunks_gets_a_coast_down_judged_over_shaft_a
     y = fault_signal("inner", B6206, speed, FS, seed=3)
     chunks = [Chunk(k * N, k, np.vstack([y[k * N:(k + 1) * N]] * 2)) for k in range(40)]
     plain, _ = core()
-    without = [u.report.fault for u in feed(plain, chunks)]
+    without = [u.report.fault for u in feed(plain, chunks).updates]
     monitor, _ = core()
     updates = []
     for k, c in enumerate(chunks):
         if k != 20:  # one speed chunk lost: the windows holding its samples are not tracked
             monitor.speed(c.first_sample, 60.0 * speed[c.first_sample:c.first_sample + N])
-        updates += monitor.chunk(c)
+        updates += monitor.chunk(c).updates
     assert len(updates) == len(without) == 13
     tracked = [any("over shaft angle" in r for r in u.report.reasons) for u in updates]
     lost = [u.start_sample <= 20 * N < u.end_sample for u in updates]
@@ -402,11 +410,11 @@ def test_a_speed_that_comes_just_after_its_chunk_is_still_used() -> None:
     for k, c in enumerate(chunks):  # the speed first for the first chunk, after it from then on
         rpm = 60.0 * speed[c.first_sample:c.first_sample + N]
         if k == 0:
-            updates += monitor.speed(c.first_sample, rpm)
-        updates += monitor.chunk(c)
+            updates += monitor.speed(c.first_sample, rpm).updates
+        updates += monitor.chunk(c).updates
         if k > 0:
-            updates += monitor.speed(c.first_sample, rpm)
-    updates += monitor.flush()
+            updates += monitor.speed(c.first_sample, rpm).updates
+    updates += monitor.flush().updates
     assert len(updates) == 5
     assert all(any("over shaft angle" in r for r in u.report.reasons) for u in updates)
     assert {u.report.fault for u in updates} == {"outer"}

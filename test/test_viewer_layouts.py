@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import xml.etree.ElementTree as ET
 
-from bearing_ros.analysis.stream_monitor import status_name
+from bearing_ros.analysis.status import status_name
 from bearing_ros.commands.demo import recorded_topics
 from bearing_ros.nodes.common import (HEALTH_LEVEL_TOPIC, HEALTH_SCALARS, SET_CLEARANCE_TOPIC,
                                       health_topic)

@@ -3,11 +3,15 @@
 Pure NumPy/SciPy, no ROS: :class:`RollingMonitor` joins :class:`~bearing_ros.analysis.
 diagnostics.RollingAnalyzer` (the window's analysis) and :func:`~bearing_ros.analysis.estimator.
 assess` (fault, clearance, health).
+
+What a push gives is returned, not kept: :meth:`RollingMonitor.push` returns :class:`Reports`, the
+reports of the hops it completed and what came of a baseline mark (a change when set, a notice
+when the model refused it).
 """
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -17,6 +21,21 @@ from ..physics.model import Operating, Structure
 from . import diagnostics as dg
 from .calibration import Baseline, Calibrator, OperatingPoint
 from .estimator import HealthReport, assess, check_baseline_clearance, fit_baseline
+
+
+@dataclass
+class Reports:
+    """What one :meth:`RollingMonitor.push` gave.
+
+    Attributes:
+        reports: the report of every hop completed, in order.
+        changes: one line per baseline set (for the caller to log as information).
+        notices: one line per baseline the model refused (for the caller to log as a warning).
+    """
+
+    reports: list[HealthReport] = field(default_factory=list)
+    changes: list[str] = field(default_factory=list)
+    notices: list[str] = field(default_factory=list)
 
 
 class RollingMonitor:
@@ -44,9 +63,6 @@ class RollingMonitor:
         baseline: the window later ones are estimated relative to
             (:func:`~bearing_ros.analysis.estimator.fit_baseline`; None: none), set by
             :meth:`mark_baseline` or directly.
-        news: one line per baseline set, for the caller to log (as information) and clear.
-        refused: one line per baseline the model refused, for the caller to log (as a warning)
-            and clear.
     """
 
     def __init__(self, fs_hz: float, bearing: Bearing | str, rpm: float,
@@ -66,15 +82,14 @@ class RollingMonitor:
                                      defect_depth_mm, noise_rms, channel, window_s,
                                      structure, config=self.analyzer.config)
         self.baseline: Baseline | None = None
-        self.news: list[str] = []
-        self.refused: list[str] = []
         self._mark: tuple[float, float, str] | None = None
 
     def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
                       source: str = "") -> None:
         """Take the next complete window as the baseline, at ``clearance_um`` +/-
         ``clearance_sd_um`` (``source``: where that value comes from, for the report). If the
-        model refuses that window, the baseline in force stays (and :attr:`news` says why).
+        model refuses that window, the baseline in force stays (and the push's :class:`Reports`
+        say why).
 
         Raises:
             ValueError: for a clearance that is not a finite non-negative number.
@@ -119,32 +134,33 @@ class RollingMonitor:
 
     def push(self, samples: np.ndarray, *, first_sample: int | None = None,
              fs_hz: float | None = None, shaft_hz: np.ndarray | None = None
-             ) -> list[HealthReport]:
-        """Feed samples (1-D, m/s^2) and, where known, their shaft speed (rev/s); reports of
+             ) -> Reports:
+        """Feed samples (1-D, m/s^2) and, where known, their shaft speed (rev/s); the reports of
         every hop completed. See :meth:`diagnostics.RollingAnalyzer.push` for gaps, sample-rate
         changes and the speed."""
         analyses = self.analyzer.push(samples, first_sample=first_sample, fs_hz=fs_hz,
                                       shaft_hz=shaft_hz)
         if fs_hz is not None and fs_hz != self._point.fs_hz:
             self._point = replace(self._point, fs_hz=float(fs_hz), config=self.analyzer.config)
-        reports = []
+        out = Reports()
         for a in analyses:
             mark, self._mark = self._mark, None
             report = assess(a, self._point, self.calibrator, end_sample=a.end_sample,
                             use_model=self.use_model, baseline=None if mark else self.baseline)
-            reports.append(report if mark is None else self._take_baseline(a, report, *mark))
-        return reports
+            out.reports.append(report if mark is None
+                               else self._take_baseline(a, report, *mark, out))
+        return out
 
     def _take_baseline(self, analysis: dg.Analysis, report: HealthReport, clearance_um: float,
-                       clearance_sd_um: float, source: str) -> HealthReport:
+                       clearance_sd_um: float, source: str, out: Reports) -> HealthReport:
         try:
             self.baseline = fit_baseline(report, analysis.features, self._point,
                                          self.calibrator, clearance_um, clearance_sd_um)
         except ValueError as exc:
             line = f"baseline refused, the one in force kept: {exc}"
-            self.refused.append(line)
+            out.notices.append(line)
         else:
             line = f"baseline set ({source or 'stated'}): {self.baseline.describe()}"
             report = replace(report, baseline=self.baseline)
-            self.news.append(line)
+            out.changes.append(line)
         return replace(report, reasons=(*report.reasons, line))

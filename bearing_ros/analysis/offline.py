@@ -36,7 +36,9 @@ from .calibration import Baseline, Calibrator
 from .diagnostics import Analysis, DiagnosticsConfig, check_signal
 from . import estimator
 from .estimator import HealthReport, assess_record
-from .stream_monitor import MonitorSettings, StreamFacts, StreamMonitor, Update
+from .status import Events, Update
+from .stream_facts import MonitorSettings, StreamFacts
+from .stream_monitor import StreamMonitor
 
 DEFAULT_BEARING = "6206"
 
@@ -302,9 +304,10 @@ class LogAnalysis:
 
     Attributes:
         updates: every update, in order (as the live monitor published them).
-        counters: the stream's counters at the end (:data:`~bearing_ros.analysis.
-            stream_monitor.COUNTERS`).
-        notices: one line per kind of trouble met.
+        counters: the stream's counters at the end (:data:`~bearing_ros.analysis.status.
+            COUNTERS`).
+        notices: the core's notices over the log, in order: one line per kind of trouble met,
+            and one per baseline the model refused.
         samples: the last window's samples, m/s^2.
         settings: the facts of the last update.
         metas: the stream metadata as logged (before the options apply), with its publication
@@ -368,7 +371,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
         return None
 
     pending = mark(baseline_clearance)
-    updates: list[Update] = []
+    events = Events()  # of every call, in order
     metas: list[tuple[int, StreamMeta]] = []
     first_stamp_ns: int | None = None
     tail: deque[np.ndarray] = deque()
@@ -378,38 +381,39 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                 meta = StreamMeta.from_json(message.data)
                 stated = stated_by_meta(meta)
             except ValueError:  # unusable: the core counts it
-                core.meta(message.data)
+                events += core.meta(message.data)
                 continue
             metas.append((message.publish_time_ns, meta))
-            core.meta(_with_options(meta, stated, options, path))
+            events += core.meta(_with_options(meta, stated, options, path))
             pending = mark(pending)
             continue
         if message.kind == "speed":
             try:
                 speed = parse_speed_chunk(*decode_float64_multiarray(message.data))
             except ValueError as exc:  # MalformedChunk too
-                core.reject(exc if isinstance(exc, MalformedChunk)
-                            else MalformedChunk("layout", str(exc)))
+                events += core.reject(exc if isinstance(exc, MalformedChunk)
+                                      else MalformedChunk("layout", str(exc)))
                 continue
-            updates += core.speed(speed.first_sample, speed.samples[0])
+            events += core.speed(speed.first_sample, speed.samples[0])
             continue
         if first_stamp_ns is None:
             first_stamp_ns = message.publish_time_ns
         try:
             chunk = parse_chunk(*decode_float64_multiarray(message.data))
         except MalformedChunk as exc:
-            core.reject(exc)
+            events += core.reject(exc)
             continue
         except ValueError as exc:  # not CDR of the type at all
-            core.reject(MalformedChunk("layout", str(exc)))
+            events += core.reject(MalformedChunk("layout", str(exc)))
             continue
         if gain != 1.0:
             chunk = Chunk(chunk.first_sample, chunk.sequence, chunk.samples * gain)
-        updates += core.chunk(chunk, message.publish_time_ns)
+        events += core.chunk(chunk, message.publish_time_ns)
         tail.append(chunk.samples[settings.channel])
         while sum(t.size for t in tail) - tail[0].size >= _window(core):
             tail.popleft()  # keep the last window's samples, for the plot
-    updates += core.flush()
+    events += core.flush()
+    updates = events.updates
     if pending is not None:
         raise ValueError(f"{path}: baseline {pending!r}: the log states no bearing (no "
                          "metadata; give --bearing with --fs and --rpm)")
@@ -417,12 +421,12 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
         raise ValueError(f"{path}: no vibration chunks in the log")
     if not updates:
         raise ValueError(f"{path}: no full analysis window in the log ("
-                         + "; ".join([core.status().message, *core.notices]) + ")")
+                         + "; ".join([core.status().message, *events.notices]) + ")")
     f = updates[-1].facts
     last = Settings(f.bearing, f.fs_hz, f.rpm, f.load_n, f.noise_rms, f.defect_width_mm,
                     f.defect_depth_mm, settings.channel, settings.config)
     x = np.concatenate(list(tail))[-_window(core):]
-    return LogAnalysis(updates, dict(core.counters), list(core.notices), x, last, metas,
+    return LogAnalysis(updates, dict(core.counters), events.notices, x, last, metas,
                        first_stamp_ns if first_stamp_ns is not None else updates[0].stamp_ns,
                        core.baseline)
 

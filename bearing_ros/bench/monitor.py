@@ -206,7 +206,7 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
     times = []
     for k in range(updates):
         t = time.perf_counter()
-        reports = monitor.push(hops[k % len(hops)])
+        reports = monitor.push(hops[k % len(hops)]).reports
         times.append(time.perf_counter() - t)
         assert len(reports) == 1
     times_ms = sorted(1e3 * t for t in times)

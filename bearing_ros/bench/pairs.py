@@ -66,7 +66,7 @@ def measure(n: int, duration_s: float) -> dict[str, Any]:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
-    from ..analysis.stream_monitor import STATUS_TASK
+    from ..analysis.status import STATUS_TASK
     from ..nodes import init_client
     from ..nodes.common import reliable_qos
 

@@ -26,7 +26,7 @@ from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.diagnostics import FAULT_FAMILY, Analysis
 from ..analysis.estimator import HealthReport
 from ..analysis.offline import Options, Settings, analyze_file, analyze_log
-from ..analysis.stream_monitor import Update
+from ..analysis.status import Update
 from ..io.records import SUFFIXES, UNITS
 from ..io.stream import CHANNELS
 from ..limits import ANALYSED_RPM

@@ -227,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
-    from ..analysis.stream_monitor import status_name
+    from ..analysis.status import status_name
     from ..io.stream import META_TOPIC, StreamMeta
     from ..nodes.common import latched_qos, reliable_qos
     from .param import call_service

@@ -16,7 +16,7 @@ shared with ``bearing-ros analyze``), and publishes what it gives:
     indicator and line feature, the window (``start_sample``, ``end_sample``, ``sequence`` of the
     chunk that completed it), the facts it was judged with (``fs_hz``, ``rpm``, ``load_n``,
     ``noise_rms``, ``defect_width_mm``, ``defect_depth_mm``, ``bearing``), the counters of
-    :data:`~bearing_ros.analysis.stream_monitor.COUNTERS` and ``latency_ms`` (from the chunk's
+    :data:`~bearing_ros.analysis.status.COUNTERS` and ``latency_ms`` (from the chunk's
     publication to this update). When no update comes when due, level STALE with the reason (no
     data, machine stopped, constant windows, calibrating, window filling, cannot analyse) within
     two hops. A status goes out at every update, at every change of kind, and at least once a
@@ -69,8 +69,9 @@ from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
 from ..analysis.store import MEMORY_ONLY, open_store
-from ..analysis.stream_monitor import (STALE, MonitorSettings, StreamFacts, StreamMonitor,
-                                       Update, status_name)
+from ..analysis.status import STALE, Events, Update, status_name
+from ..analysis.stream_facts import MonitorSettings, StreamFacts
+from ..analysis.stream_monitor import StreamMonitor
 from ..io.stream import (CHANNELS, META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH,
                          VIBRATION_TOPIC, MalformedChunk, parse_chunk, parse_speed_chunk)
 from ..limits import LIMITS
@@ -284,22 +285,20 @@ class MonitorNode(Node, StoppableNode):
         handler = {"meta": self._core.meta, "reject": self._core.reject,
                    "chunk": self._core.chunk, "speed": self._core.speed,
                    "baseline": self._core.set_baseline}[kind]
-        try:
-            updates = handler(*args) or []
+        try:  # a baseline asked for gives no events: the call that judges its window does
+            events = handler(*args) or Events()
         except Exception as exc:  # a bug must not stop the monitor: say so, go on
             self.get_logger().error(f"{kind} message not analysed: {type(exc).__name__}: {exc}")
             return
-        for line in self._core.notices:
+        for line in events.notices:
             self.get_logger().warning(line)
-        for line in self._core.changes:
+        for line in events.changes:
             self.get_logger().info(line)
-        self._core.notices.clear()
-        self._core.changes.clear()
         self._keep_baseline()
         with self._publishing:
             if self._stop.is_set():  # shut down while this ran: the publishers may be gone
                 return
-            for update in updates:
+            for update in events.updates:
                 self._publish(update)
 
     def _publish(self, update: Update) -> None:
