@@ -16,6 +16,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..defaults import HOP_S, WINDOW_S
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Operating, Structure
 from . import diagnostics as dg
@@ -66,7 +67,8 @@ class RollingMonitor:
     """
 
     def __init__(self, fs_hz: float, bearing: Bearing | str, rpm: float,
-                 load_n: float = Operating.load_n, window_s: float = 1.0, hop_s: float = 0.25,
+                 load_n: float = Operating.load_n, window_s: float = WINDOW_S,
+                 hop_s: float = HOP_S,
                  *, channel: int = 1, noise_rms: float = 0.0,
                  defect_width_mm: float = Operating.defect_width_mm,
                  defect_depth_mm: float = Operating.defect_depth_mm,

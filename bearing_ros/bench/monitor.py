@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 import numpy as np
 
 from ..analysis.calibration import Calibrator
+from ..defaults import HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 from ..physics.rig import noise_generator, sensor_output
@@ -191,7 +192,7 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
     from ..physics.integrator import simulate
 
     rpm, load = Operating.rpm, Operating.load_n
-    hop_s, window_s = 0.25, 1.0
+    hop_s, window_s = HOP_S, WINDOW_S
     x = simulate(make_model(bearing, Operating(condition="outer")), window_s + 2.0,
                  BENCH_FS_HZ, noise_rms=GRID_NOISE_RMS, seed=1)[1]
     monitor = RollingMonitor(BENCH_FS_HZ, bearing, rpm, load, window_s, hop_s,
