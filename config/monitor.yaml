@@ -1,5 +1,5 @@
 # Parameters of the monitor node (`--ros-args --params-file config/monitor.yaml`).
-# These are the node's defaults (the simulator's for the stream, stream_monitor.MonitorSettings
+# These are the node's defaults (the simulator's for the stream, stream_facts.MonitorSettings
 # for the rest); test/test_ros_config.py keeps them equal. A range in a comment is the one the
 # node checks, bearing_ros/limits.py's (its one home: change it there, then here);
 # test/test_config_ranges.py fails when one differs or a checked parameter has none. fs_hz ...

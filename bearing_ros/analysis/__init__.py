@@ -5,8 +5,9 @@ The one-window analysis, ``diagnostics`` (``analyze``: the pieces in order, ``An
 angle, angular resampling), ``kurtogram`` (the demodulation band), ``lines`` (the envelope lines
 and their search), ``speed`` (the speed refined from the lines), ``decision`` (each family's
 evidence, the fault call) and ``indicators`` (RMS, kurtosis, ..., centroid); ``rolling`` runs it on
-a stream. Then ``calibration`` (curves from the model), ``store`` (where curves are kept),
+a stream. Then ``calibration`` (curves from the model, where they are kept),
 ``estimator`` (clearance, ISO class, health), ``monitor`` (the rolling core), ``stream_monitor``
-(the stream core: metadata, accounting, window life cycle, hysteresis, status), ``offline`` (files
-and logs). May import physics and io; no ROS.
+(the stream core: sample accounting, window life cycle, staleness) with ``stream_facts`` (facts,
+settings, the metadata rule), ``speed_channel``, ``health`` (hysteresis) and ``status`` (updates,
+events, statuses), ``offline`` (files and logs). May import physics and io; no ROS.
 """

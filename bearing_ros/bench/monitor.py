@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
+from ..analysis.calibration import Calibrator
 from ..defaults import CHUNK_S, FS_HZ, HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
@@ -205,7 +206,7 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
     times = []
     for k in range(updates):
         t = time.perf_counter()
-        reports = monitor.push(hops[k % len(hops)])
+        reports = monitor.push(hops[k % len(hops)]).reports
         times.append(time.perf_counter() - t)
         assert len(reports) == 1
     times_ms = sorted(1e3 * t for t in times)

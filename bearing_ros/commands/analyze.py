@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # the analysis loads when the command runs
     from ..analysis.diagnostics import Analysis
     from ..analysis.estimator import HealthReport
     from ..analysis.offline import Options, Settings
-    from ..analysis.stream_monitor import Update
+    from ..analysis.status import Update
 
 
 def register(sub: argparse._SubParsersAction) -> None:
