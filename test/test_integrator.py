@@ -461,11 +461,11 @@ def test_simulate_command_rejects_unknown_format(tmp_path, capsys) -> None:
 def test_runge_kutta_tableau_is_order_six() -> None:
     """Butcher's conditions for the bushy trees (sum b c^(q-1) = 1/q), the row sums, and the zero
     pattern the written-out kernels rely on."""
-    from bearing_ros.physics import kernels as itg
-    a, b, c = itg._RK_A, itg._RK_B, itg._RK_C
+    from bearing_ros.physics.kernels import rk
+    a, b, c = rk.RK_A, rk.RK_B, rk.RK_C
     for q in range(1, 7):
         assert b @ c ** (q - 1) == pytest.approx(1 / q, abs=1e-14)
     assert b @ a @ c == pytest.approx(1 / 6, abs=1e-14)
     assert np.allclose(np.triu(a), 0) and b[1] == 0
-    assert all(a[i, j] == 0 for i, j in itg._RK_ZEROS)
-    assert np.count_nonzero(np.tril(a, -1)) == 21 - len(itg._RK_ZEROS)
+    assert all(a[i, j] == 0 for i, j in rk.RK_ZEROS)
+    assert np.count_nonzero(np.tril(a, -1)) == 21 - len(rk.RK_ZEROS)

@@ -64,6 +64,7 @@ import numpy as np
 from scipy.interpolate import PchipInterpolator
 
 from ..limits import LIMITS
+from ..physics import SIMULATION_SOURCES
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 from . import diagnostics as dg
@@ -228,9 +229,8 @@ width only (the estimator before issue 11). Only for a self-consistency check: o
 states a wrong clearance with a tight interval."""
 
 
-CURVE_SOURCES: tuple[str, ...] = ("physics/bearing.py", "physics/model.py", "physics/kernels.py",
-                                   "physics/integrator.py", "physics/batch.py",
-                                   "analysis/diagnostics.py", "analysis/calibration.py")
+CURVE_SOURCES: tuple[str, ...] = (*SIMULATION_SOURCES, "analysis/diagnostics.py",
+                                   "analysis/calibration.py")
 """Source files (relative to the package) a curve depends on: all of them enter its key."""
 
 

@@ -34,6 +34,7 @@ import numpy as np
 from ..analysis.calibration import source_hash
 from ..analysis.diagnostics import DiagnosticsConfig, analyze, feature_names
 from ..io.stream import CHANNELS
+from ..physics import SIMULATION_SOURCES
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
 from ..physics.rig import noise_generator, sensor_output
@@ -50,8 +51,7 @@ SIGNAL_COLUMNS = CHANNELS
 """Signal columns, one list per record: ``x``, ``y`` (m/s^2)."""
 CHECK_BATCH_ROWS = 16
 """Rows read at a time when a shard is verified (bounds memory)."""
-SOURCES = ("physics/bearing.py", "physics/model.py", "physics/kernels.py", "physics/integrator.py",
-           "physics/batch.py", "analysis/diagnostics.py", "dataset/plan.py", "dataset/shard.py")
+SOURCES = (*SIMULATION_SOURCES, "analysis/diagnostics.py", "dataset/plan.py", "dataset/shard.py")
 """Source files a record's values depend on: their hash is part of every shard's identity."""
 
 
