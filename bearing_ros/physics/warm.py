@@ -16,15 +16,21 @@ import sys
 
 
 def exercise() -> None:
-    """Run every kernel once on a tiny case (a lock-step block and a lone run with cage slip),
-    compiling or loading each one."""
+    """Run every kernel once on a tiny case (a lock-step block, a lone run with cage slip, and a
+    speed ramp that comes to rest at the model's speed, whose second chunk resets the kernel's
+    speeds), compiling or loading each one."""
     from .batch import simulate_batch
-    from .integrator import simulate
+    from .integrator import StreamingSimulator, simulate
     from .model import make_model
+    from .speed import SpeedProfile
 
     model = make_model()
     simulate_batch([model], 0.002)
     simulate(model, 0.002, cage_slip=0.01, seed=0)
+    rpm = model.operating.rpm
+    ramp = StreamingSimulator(model, rpm_profile=SpeedProfile((0.0, 0.001), (0.9 * rpm, rpm)))
+    ramp.next(64)
+    ramp.next(64)
 
 
 @functools.cache

@@ -1,0 +1,119 @@
+"""The compiled kernels' data layout (:mod:`bearing_ros.physics.kernels.params`) and their
+warm-up (:mod:`bearing_ros.physics.warm`)."""
+
+from __future__ import annotations
+
+import ast
+import inspect
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+from bearing_ros.physics.kernels import params
+from bearing_ros.physics.model import CONDITIONS, Operating, Structure, make_model
+
+MODELS = [make_model(operating=Operating(condition=condition, defect_profile=profile),
+                     structure=Structure(paper_housing=paper))
+          for condition in CONDITIONS for profile in ("step", "geometric")
+          for paper in (False, True)]
+
+
+def _slots(prefix: str) -> dict[str, int]:
+    """The layout constants of ``params`` named ``prefix``..., name -> index."""
+    return {name: value for name, value in vars(params).items()
+            if name.startswith(prefix) and type(value) is int}
+
+
+@pytest.mark.parametrize("prefix, count", [("P_", params.N_PARAMS), ("F_", params.N_FSTATE),
+                                           ("I_", params.N_ISTATE), ("R_", params.N_RHS)])
+def test_layout_names_are_unique_and_cover_every_slot(prefix, count) -> None:
+    assert sorted(_slots(prefix).values()) == list(range(count))
+
+
+def test_parameters_writes_every_slot_once_by_name() -> None:
+    """The builder's source writes ``p[P_X]`` once for every ``P_*`` name and nothing else."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(params.parameters)))
+    writes = [node for node in ast.walk(tree) if isinstance(node, ast.Subscript)
+              and isinstance(node.ctx, ast.Store)]
+    assert all(isinstance(w.value, ast.Name) and w.value.id == "p" for w in writes)
+    assert all(isinstance(w.slice, ast.Name) for w in writes)  # by name, no positional index
+    assert sorted(w.slice.id for w in writes) == sorted(_slots("P_"))
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: "-".join(
+    [m.operating.condition, m.operating.defect_profile,
+     "paper" if m.structure.paper_housing else "reaction"]))
+def test_parameters_fill_every_slot_with_its_quantity(model) -> None:
+    step = 1 / 76800
+    p = params.parameters(model, step)
+    assert p.shape == (params.N_PARAMS,) and np.isfinite(p).all()
+    assert p[params.P_H] == step
+    assert p[params.P_HALF_CLEARANCE] == model.clearance / 2
+    assert p[params.P_LOAD] == model.load
+    assert p[params.P_INV_MR] == 1 / model.masses[2]
+    assert p[params.P_REACTION] == (0.0 if model.structure.paper_housing else 1.0)
+    assert p[params.P_DEPTH] == model.defect_depth
+    assert p[params.P_GEOMETRIC] == float(model.geometric)
+    assert (p[params.P_FLOOR] == -1.0) == (not model.geometric)
+    assert p[params.P_PERIOD] == pytest.approx(
+        np.pi if model.defect_ball >= 0 else 2 * np.pi / model.n_balls)
+    for speed, ratio in ((params.P_OMEGA_CAGE, params.P_CAGE_RATIO),
+                         (params.P_OMEGA_REL, params.P_REL_RATIO),
+                         (params.P_SLIP_CAGE, params.P_SLIP_RATIO)):
+        assert p[speed] == pytest.approx(p[ratio] * model.omega_shaft, rel=1e-12)
+
+
+def test_rhs_scalars_entries_are_the_parameters_of_their_names() -> None:
+    rhs = params.rhs_scalars(np.arange(params.N_PARAMS, dtype=float))
+    assert len(rhs) == params.N_RHS
+    for name, index in _slots("R_").items():
+        assert rhs[index] == getattr(params, "P_" + name[2:]), name
+
+
+WORKLOAD = """
+import json, sys
+from numba.core.dispatcher import Dispatcher
+from bearing_ros.physics.batch import simulate_batch
+from bearing_ros.physics.integrator import StreamingSimulator, simulate
+from bearing_ros.physics.model import CONDITIONS, Operating, make_model
+from bearing_ros.physics.speed import SpeedProfile
+
+models = [make_model(operating=Operating(condition=c, defect_profile=f))
+          for c in CONDITIONS for f in ("step", "geometric")]
+simulate_batch(models, 0.005)
+simulate_batch(models, 0.005, cage_slip=0.01, seed=1)
+for m in models:
+    simulate(m, 0.005, defect_growth_mm_per_h=100.0)
+    ramp = StreamingSimulator(m, cage_slip=0.01, seed=2,
+                              rpm_profile=SpeedProfile.parse("0:1200,0.005:1500"))
+    for _ in range(3):
+        ramp.next(128)
+    ramp.set_operating(Operating(condition="outer", rpm=1800.0), rpm_ramp_s=0.002)
+    ramp.next(128)
+missed = sorted(f"{name}.{key}" for name, module in sys.modules.items()
+                if name.startswith("bearing_ros.") for key, obj in vars(module).items()
+                if isinstance(obj, Dispatcher) and obj.__module__ == name
+                and sum(obj.stats.cache_misses.values()))
+print(json.dumps(missed))
+"""
+
+
+@pytest.mark.slow
+def test_warm_up_covers_every_kernel_a_simulation_calls(tmp_path) -> None:
+    """After :func:`~bearing_ros.physics.warm.exercise` has filled a fresh numba cache, a process
+    running every kind of simulation loads every compiled function from it (none compiled
+    afresh, whose code may round differently: see the warm module)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    warm = subprocess.run([sys.executable, "-c",
+                           "from bearing_ros.physics.warm import exercise; exercise()"],
+                          env=env, capture_output=True, text=True)
+    assert warm.returncode == 0, warm.stderr[-2000:]
+    done = subprocess.run([sys.executable, "-c", WORKLOAD], env=env, capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout.strip().splitlines()[-1]) == []
