@@ -117,3 +117,54 @@ def test_warm_up_covers_every_kernel_a_simulation_calls(tmp_path) -> None:
                           text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert json.loads(done.stdout.strip().splitlines()[-1]) == []
+
+
+def test_sources_digest_follows_every_module(tmp_path) -> None:
+    from bearing_ros.physics.kernels.cache import PACKAGE_DIR, sources_digest
+
+    for path in PACKAGE_DIR.glob("*.py"):
+        (tmp_path / path.name).write_bytes(path.read_bytes())
+    before = sources_digest(tmp_path)
+    assert before == sources_digest()
+    (tmp_path / "contact.py").write_text((tmp_path / "contact.py").read_text() + "\n")
+    assert sources_digest(tmp_path) != before
+
+
+DROP = """
+import sys
+sys.meta_path[:] = [f for f in sys.meta_path  # the copy's modules, not the installed tree's
+                    if not getattr(f, '__module__', '').startswith('__editable__')]
+import numpy as np
+from bearing_ros.physics.kernels import params, spall
+assert params.__file__.startswith(sys.argv[1]), params.__file__
+print(spall.spall_drop(0.0, np.arange(params.N_PARAMS, dtype=float) + 0.5))
+"""
+
+
+def test_a_kernel_follows_a_change_in_another_module(tmp_path) -> None:
+    """spall.py's cached ``spall_drop`` reads ``p[P_DEPTH]``: moving that slot in params.py alone
+    (spall.py untouched) must not leave the cached code reading the old slot."""
+    import shutil
+
+    from bearing_ros.physics.kernels.cache import PACKAGE_DIR
+
+    tree = tmp_path / "tree"
+    shutil.copytree(PACKAGE_DIR.parents[1], tree / "bearing_ros",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba"), PYTHONPATH=str(tree))
+
+    def drop() -> float:
+        done = subprocess.run([sys.executable, "-c", DROP, str(tree)], env=env,
+                              capture_output=True, text=True, cwd=tmp_path)
+        assert done.returncode == 0, done.stderr[-2000:]
+        return float(done.stdout.split()[-1])
+
+    assert drop() == params.P_DEPTH + 0.5  # compiled, and cached
+    assert drop() == params.P_DEPTH + 0.5  # loaded
+    source = tree / "bearing_ros" / "physics" / "kernels" / "params.py"
+    text = source.read_text()
+    moved = text.replace(f"P_DEPTH = {params.P_DEPTH}\n", f"P_DEPTH = {params.P_KH}\n", 1)
+    moved = moved.replace(f"P_KH = {params.P_KH}\n", f"P_KH = {params.P_DEPTH}\n", 1)
+    assert moved != text
+    source.write_text(moved)
+    assert drop() == params.P_KH + 0.5

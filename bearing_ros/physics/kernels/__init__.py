@@ -19,13 +19,19 @@ The method is described in the integrator's docstring; this package holds its co
 * :mod:`.block`: the lock-step kernel (a block of cases vectorised over the cases, a case whose
   step holds an event redone by the scalar kernel);
 * :mod:`.state`: :class:`KernelState`, the arrays one case's kernels read and advance, and the
-  calls :func:`integrate` and :func:`lockstep`.
+  calls :func:`integrate` and :func:`lockstep`;
+* :mod:`.cache`: numba's cache of the kernels made fresh when any module of the package changes
+  (registered here, before the kernels are defined).
 """
 
 from __future__ import annotations
 
-from .block import LOCKSTEP_LANES
-from .params import MAX_BALLS
-from .state import KernelState, integrate, lockstep
+from . import cache
+
+cache.register()
+
+from .block import LOCKSTEP_LANES  # noqa: E402 (after the cache's registration)
+from .params import MAX_BALLS  # noqa: E402
+from .state import KernelState, integrate, lockstep  # noqa: E402
 
 __all__ = ["LOCKSTEP_LANES", "MAX_BALLS", "KernelState", "integrate", "lockstep"]
