@@ -19,6 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..defaults import FS_HZ
 from .integrator import StreamingSimulator, sample_count
 from .kernels import LOCKSTEP_LANES, lockstep
 from .model import Model
@@ -32,7 +33,7 @@ def case_seed(seed: int | None, case: int) -> int | None:
     return None if seed is None else seed + case
 
 
-def simulate_batch(models: Sequence[Model], duration_s: float, fs_hz: float = 25600.0, *,
+def simulate_batch(models: Sequence[Model], duration_s: float, fs_hz: float = FS_HZ, *,
                    settle_s: float = 0.0, noise_rms: float = 0.0, seed: int | None = None,
                    cage_slip: float = 0.0) -> np.ndarray:
     """Many cases at once, (n_cases, 2, n), spread over all cores.

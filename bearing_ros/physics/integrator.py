@@ -79,6 +79,7 @@ from dataclasses import replace
 import numba as nb
 import numpy as np
 
+from ..defaults import FS_HZ
 from ..limits import LIMITS
 from .kernels import MAX_BALLS, KernelState, integrate
 from .model import Model, Operating
@@ -235,7 +236,7 @@ class StreamingSimulator:
             over the step, so the angles at step ends are its exact integral.
     """
 
-    def __init__(self, model: Model, fs_hz: float = 25600.0, *, noise_rms: float = 0.0,
+    def __init__(self, model: Model, fs_hz: float = FS_HZ, *, noise_rms: float = 0.0,
                  seed: int | None = None, cage_slip: float = 0.0,
                  defect_growth_mm_per_h: float = 0.0,
                  rpm_profile: SpeedProfile | None = None) -> None:
@@ -476,7 +477,7 @@ class StreamingSimulator:
         return self._profile.mean_speeds(t0, h, steps)
 
 
-def simulate(model: Model, duration_s: float, fs_hz: float = 25600.0, *, settle_s: float = 0.0,
+def simulate(model: Model, duration_s: float, fs_hz: float = FS_HZ, *, settle_s: float = 0.0,
              noise_rms: float = 0.0, seed: int | None = None, cage_slip: float = 0.0,
              defect_growth_mm_per_h: float = 0.0,
              rpm_profile: SpeedProfile | None = None) -> np.ndarray:
