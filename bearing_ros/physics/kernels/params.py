@@ -21,69 +21,77 @@ MAX_BALLS = 62
 """Most balls a bearing may have (the contact-damping flags are the bits of one int64)."""
 
 # --- the parameter vector p (float64, N_PARAMS), SI; built by parameters() ----------------------
-P_KH = 0
+P_MS = 0
+"""Shaft mass m_s, kg (the kernels read its inverse, ``P_INV_MS``)."""
+P_MH = 1
+"""Housing mass m_h, kg (the kernels read ``P_INV_MH``)."""
+P_MR = 2
+"""Sensor mass m_r, kg (the kernels read ``P_INV_MR``)."""
+P_KH = 3
 """Housing stiffness K_h, N/m."""
-P_CH = 1
+P_CH = 4
 """Housing damping C_h, N s/m."""
-P_KR = 2
+P_KR = 5
 """Sensor mount stiffness K_r, N/m."""
-P_CR = 3
+P_CR = 6
 """Sensor mount damping C_r, N s/m."""
-P_INV_MS = 4
-"""Inverse shaft mass 1/m_s, 1/kg."""
-P_INV_MH = 5
-"""Inverse housing mass 1/m_h, 1/kg."""
-P_INV_MR = 6
-"""Inverse sensor mass 1/m_r, 1/kg."""
-P_REACTION = 7
-"""The share of the sensor mount's force the housing feels: 1, or 0 for the paper's printed
-housing equations (``Structure.paper_housing``)."""
-P_K = 8
+P_K = 7
 """Hertzian contact stiffness K, N/m^1.5."""
-P_C = 9
+P_C = 8
 """Contact damping C, N s/m."""
-P_HALF_CLEARANCE = 10
+P_HALF_CLEARANCE = 9
 """Half the radial clearance c/2, m."""
-P_LOAD = 11
+P_LOAD = 10
 """Radial load on the shaft, N (along -y)."""
-P_H = 12
-"""The fine step h, s."""
+P_OMEGA_CAGE = 11
+"""Cage speed, rad/s."""
+P_OMEGA_REL = 12
+"""Rate of the pass phase, rad/s: the cage relative to a race spall, or a ball spall's spin."""
 P_OMEGA_SHAFT = 13
 """Shaft speed, rad/s."""
-P_OMEGA_CAGE = 14
-"""Cage speed, rad/s."""
-P_OMEGA_REL = 15
-"""Rate of the pass phase, rad/s: the cage relative to a race spall, or a ball spall's spin."""
-P_SLIP_CAGE = 16
-"""Cage speed added per unit cage slip eps, rad/s."""
-P_CAGE_RATIO = 17
-"""``P_OMEGA_CAGE`` per unit shaft speed (varying speed sets the three speeds from the ratios and
-``P_OMEGA_SHAFT`` at every step, :func:`~bearing_ros.physics.kernels.scalar.set_speeds`)."""
-P_REL_RATIO = 18
-"""``P_OMEGA_REL`` per unit shaft speed."""
-P_SLIP_RATIO = 19
-"""``P_SLIP_CAGE`` per unit shaft speed."""
-P_PERIOD = 20
+P_DEPTH = 14
+"""Spall depth Delta, m (0: no spall)."""
+P_HALF_ANGLE = 15
+"""Half the spall's angular extent, rad (of the raceway, or of a ball spall's spin angle)."""
+P_N_BALLS = 16
+"""Ball count N_b (the kernels take it from the offsets' shape)."""
+P_H = 17
+"""The fine step h, s."""
+P_INV_MS = 18
+"""Inverse shaft mass 1/m_s, 1/kg."""
+P_INV_MH = 19
+"""Inverse housing mass 1/m_h, 1/kg."""
+P_INV_MR = 20
+"""Inverse sensor mass 1/m_r, 1/kg."""
+P_PERIOD = 21
 """Period of the pass phase, rad: one ball pitch; pi for a ball spall, which meets a race every
 half turn."""
-P_NEAREST_STEP = 21
+P_NEAREST_STEP = 22
 """How the nearest ball moves at a period boundary: 1 (race spall), 0 (ball spall: always its
 own ball)."""
-P_DEPTH = 22
-"""Spall depth Delta, m (0: no spall)."""
-P_HALF_ANGLE = 23
-"""Half the spall's angular extent, rad (of the raceway, or of a ball spall's spin angle)."""
-P_GEOMETRIC = 24
+P_SLIP_CAGE = 23
+"""Cage speed added per unit cage slip eps, rad/s."""
+P_CAGE_RATIO = 24
+"""``P_OMEGA_CAGE`` per unit shaft speed (varying speed sets the three speeds from the ratios and
+``P_OMEGA_SHAFT`` at every step, :func:`~bearing_ros.physics.kernels.scalar.set_speeds`)."""
+P_REL_RATIO = 25
+"""``P_OMEGA_REL`` per unit shaft speed."""
+P_SLIP_RATIO = 26
+"""``P_SLIP_CAGE`` per unit shaft speed."""
+P_GEOMETRIC = 27
 """1.0 for a geometric spall, whose drop follows the pass phase, else 0.0."""
-P_BALL_RADIUS = 25
+P_BALL_RADIUS = 28
 """Ball radius, m (the geometric spall's drop)."""
-P_ARC_RADIUS = 26
+P_ARC_RADIUS = 29
 """Radius turning the spall's angle into a distance along the rolling direction, m (the
 geometric spall's drop; the model's ``defect_arc_radius``)."""
-P_FLOOR = 27
+P_FLOOR = 30
 """The geometric spall's floor half-angle, rad (its breakpoints add the centre and +/- this);
 -1.0 for the step profile."""
-N_PARAMS = 28
+P_REACTION = 31
+"""The share of the sensor mount's force the housing feels: 1, or 0 for the paper's printed
+housing equations (``Structure.paper_housing``)."""
+N_PARAMS = 32
 """Slots of the parameter vector."""
 
 # --- the float state fstate (float64, N_FSTATE) -------------------------------------------------
@@ -172,15 +180,18 @@ def parameters(model: Model, step_s: float) -> np.ndarray:
         slip_ratio = rel_ratio
         omega_rel = slip_cage = model.omega_cage - model.defect_omega
         period, nearest_step = 2 * math.pi / model.n_balls, 1.0
-    inv_ms, inv_mh, inv_mr = (1 / m for m in model.masses)
+    ms, mh, mr = model.masses
     p = np.full(N_PARAMS, np.nan)
+    p[P_MS] = ms
+    p[P_MH] = mh
+    p[P_MR] = mr
     p[P_KH] = s.housing_stiffness_n_per_m
     p[P_CH] = s.housing_damping_ns_per_m
     p[P_KR] = s.sensor_stiffness_n_per_m
     p[P_CR] = s.sensor_damping_ns_per_m
-    p[P_INV_MS] = inv_ms
-    p[P_INV_MH] = inv_mh
-    p[P_INV_MR] = inv_mr
+    p[P_INV_MS] = 1 / ms
+    p[P_INV_MH] = 1 / mh
+    p[P_INV_MR] = 1 / mr
     p[P_REACTION] = s.housing_reaction
     p[P_K] = model.k_contact
     p[P_C] = model.c_contact
@@ -202,6 +213,7 @@ def parameters(model: Model, step_s: float) -> np.ndarray:
     p[P_BALL_RADIUS] = model.bearing.ball_diameter / 2
     p[P_ARC_RADIUS] = model.defect_arc_radius
     p[P_FLOOR] = model.defect_floor_half_angle if model.geometric else -1.0
+    p[P_N_BALLS] = model.n_balls
     return p
 
 
