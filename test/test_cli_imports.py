@@ -26,7 +26,7 @@ print(json.dumps({"status": status, "heavy": sorted(m for m in %r if m in sys.mo
 
 READS_THE_MODEL = {"--help", "info", "simulate", "analyze", "bench-monitor", "demo", "sweep"}
 """Commands whose parser states bearing_ros.physics.model's facts (Operating's defaults, the
-conditions) and so imports it, and with it what it imports (SciPy: see SCIPY_WITH_THE_MODEL)."""
+conditions) and so imports it (which loads SciPy only in the functions that solve)."""
 ALLOWED = {
     ("info",): {"scipy"},  # the Hertz contact stiffness it prints: scipy.special, brentq
     ("run", "--help"): {"rclpy", "numba", "scipy"},  # every node's parameters, from the nodes
@@ -41,14 +41,12 @@ def loads(*argv: str) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
-@pytest.fixture(scope="module")
-def scipy_with_the_model() -> bool:
-    """Whether bearing_ros.physics.model imports SciPy at module level (physics/model.py and
-    physics/bearing.py did when this was written; importing it in the functions that solve
-    would take SciPy off every help)."""
+def test_the_model_imports_without_scipy() -> None:
+    """physics/model.py and physics/bearing.py import SciPy in the functions that solve, so that
+    every help, which reads the model's defaults, starts without it."""
     code = "import sys, bearing_ros.physics.model; print('scipy' in sys.modules)"
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True).stdout.strip() == "True"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.strip() == "False"
 
 
 CASES = [("--help",), ("info",), *((name.replace("_", "-"), "--help") for name in COMMANDS),
@@ -56,13 +54,11 @@ CASES = [("--help",), ("info",), *((name.replace("_", "-"), "--help") for name i
 
 
 @pytest.mark.parametrize("argv", CASES, ids=" ".join)
-def test_start_up_imports_no_heavy_library(argv, scipy_with_the_model) -> None:
+def test_start_up_imports_no_heavy_library(argv) -> None:
     got = loads(*argv)
     assert got["status"] == 0
     allowed = set(ALLOWED.get(argv, ()))
     reads_the_model = argv[0] in READS_THE_MODEL
-    if reads_the_model and scipy_with_the_model:
-        allowed.add("scipy")
     assert set(got["heavy"]) <= allowed, f"bearing-ros {' '.join(argv)} loads {got['heavy']}"
     if reads_the_model:
         assert got["physics_model"]  # the stated reason holds

@@ -32,7 +32,6 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
-from ..analysis.calibration import Calibrator
 from ..defaults import CHUNK_S, FS_HZ, HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model

@@ -19,7 +19,6 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
-from scipy import optimize, special
 
 from ..config import load_config, load_yaml
 
@@ -331,6 +330,8 @@ def _curvatures(bearing: Bearing, race: str) -> tuple[float, float, float, float
 
 def _ellipse_f(k: float) -> float:
     """F(rho) as a function of ellipticity k: ((k^2 + 1) E - 2 K) / ((k^2 - 1) E)."""
+    from scipy import special  # here: the command line's help reads this module
+
     m = 1.0 - 1.0 / (k * k)
     big_k, big_e = special.ellipk(m), special.ellipe(m)
     return ((k * k + 1) * big_e - 2 * big_k) / ((k * k - 1) * big_e)
@@ -353,6 +354,8 @@ def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11
     if not (rho_sum > 0 and 0 <= f_rho < 1):
         raise BearingError("curvature sum must be > 0 and F(rho) in [0, 1); "
                            f"got {rho_sum}, {f_rho}")
+    from scipy import optimize, special
+
     if f_rho == 0.0:
         k, big_k, big_e = 1.0, math.pi / 2, math.pi / 2
     else:

@@ -79,7 +79,6 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy import optimize
 
 from ..limits import LIMITS, Limit
 from .bearing import (Bearing, ball_stiffness, defect_depth, defect_depth_at, fault_frequencies,
@@ -354,6 +353,8 @@ def static_equilibrium(model: Model, t: float = 0.0, cage_angle0: float = 0.0) -
     Solves the shaft's relative displacement for which the Hertzian ball forces carry the load F,
     then puts housing and sensor where K_h holds the transmitted force (sensor on the housing).
     """
+    from scipy import optimize  # here: the command line's help reads this module
+
     k_h = model.structure.housing_stiffness_n_per_m
     zero = np.zeros(2)
     target = np.array([0.0, -model.load])
