@@ -1,7 +1,22 @@
-"""Shared test fixtures and helpers."""
+"""Shared test fixtures and helpers, and the test tiers.
+
+Every test is in exactly one tier (docs/testing-tiers.md):
+
+- the default tier, ``pytest`` (setup.cfg: ``-m "not slow and not ros"``): unit and core tests;
+- ``pytest -m ros``: the tests that start ROS participants (rclpy in the test process, node
+  processes, the demo); they must be marked ``ros``;
+- ``pytest -m slow``: accuracy grids, long reference comparisons, the colcon build.
+
+A test marked both ``slow`` and ``ros`` (the colcon build, the recorder's soak) is in the slow
+tier: in a ``-m`` expression ``ros`` stands for ``ros and not slow`` (:func:`pytest_configure`).
+A test that asks for a fixture of :data:`ROS_FIXTURES` without the ``ros`` marker stops the run
+at collection; one that starts rclpy or a node without it fails (:data:`NOT_A_ROS_TEST`).
+"""
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -24,6 +39,50 @@ them)."""
 PRIVATE_CWD = "cwd"
 """The session's working directory (under the same temp directory): a default output (a recorder
 without ``output``, a demo without ``-o``) lands there, never in the checkout."""
+
+ROS_FIXTURES = frozenset({"ros_nodes"})
+"""Fixtures that start ROS node processes: a test asking for one must be marked ``ros``."""
+NOT_A_ROS_TEST = "not-a-ros-test"
+"""``ROS_DOMAIN_ID`` while a test not marked ``ros`` runs (setup to teardown): rcl refuses it
+("ROS_DOMAIN_ID is not an integral number"), so such a test can start neither rclpy nor a node
+process, and :func:`rosproc.use_domain` refuses it a domain with a message naming the marker."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """``-m ros`` selects the ros tier: a test marked ``slow`` too is in the slow tier only."""
+    if config.option.markexpr:
+        config.option.markexpr = re.sub(r"\bros\b", "(ros and not slow)",
+                                        config.option.markexpr)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Refuse the run (before ``-m`` deselects anything) if a test asks for a fixture of
+    :data:`ROS_FIXTURES` without the ``ros`` marker."""
+    wrong = [item.nodeid for item in items
+             if ROS_FIXTURES & set(getattr(item, "fixturenames", ()))
+             and item.get_closest_marker("ros") is None]
+    if wrong:
+        raise pytest.UsageError("tests using ROS fixtures (" + ", ".join(sorted(ROS_FIXTURES))
+                                + ") must be marked ros: " + ", ".join(wrong))
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
+    """A test not marked ``ros`` runs with ``ROS_DOMAIN_ID`` = :data:`NOT_A_ROS_TEST` (its
+    module- and session-scoped fixtures set up inside it as well); the value before is put back
+    after its teardown."""
+    if item.get_closest_marker("ros") is not None:
+        return (yield)
+    before = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = NOT_A_ROS_TEST
+    try:
+        return (yield)
+    finally:
+        if before is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = before
 
 
 @pytest.fixture(autouse=True, scope="session")

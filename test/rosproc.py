@@ -26,6 +26,8 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from conftest import NOT_A_ROS_TEST
+
 DOMAINS_VAR = "BEARING_ROS_TEST_DOMAINS"
 """``LOW-HIGH``: the ROS domain ids the tests may draw from (default 100-199), so that test runs
 sharing a machine can be given ranges that do not overlap."""
@@ -39,7 +41,11 @@ def domain_range() -> tuple[int, int]:
 
 def use_domain(domain: int | None = None, *, exclude: Collection[int] = ()) -> int:
     """Loopback discovery and a fresh domain id (random in :data:`DOMAINS_VAR`'s range and not
-    in ``exclude``, unless given)."""
+    in ``exclude``, unless given). Refused (AssertionError) in a test not marked ``ros``
+    (:data:`conftest.NOT_A_ROS_TEST`)."""
+    if os.environ.get("ROS_DOMAIN_ID") == NOT_A_ROS_TEST:
+        raise AssertionError("this test starts ROS participants: mark it ros "
+                             "(@pytest.mark.ros, see test/conftest.py)")
     if domain is None:
         low, high = domain_range()
         free = [d for d in range(low, high + 1) if d not in exclude]

@@ -4,7 +4,8 @@ A test must pass when run alone (``pytest test/x.py::test_y``), not only after t
 it in its file. This runs each id in a fresh process, at most ``--jobs`` at a time (default 2),
 each slot with its own share of ``BEARING_ROS_TEST_DOMAINS`` so that parallel runs never meet::
 
-    BEARING_ROS_TEST_DOMAINS=130-144 .venv/bin/python test/run_alone.py          # default suite
+    BEARING_ROS_TEST_DOMAINS=130-144 .venv/bin/python test/run_alone.py          # default tier
+    BEARING_ROS_TEST_DOMAINS=130-144 .venv/bin/python test/run_alone.py -m ros   # ROS tests
     BEARING_ROS_TEST_DOMAINS=130-144 .venv/bin/python test/run_alone.py -m slow  # slow tests
     .venv/bin/python test/run_alone.py test/test_ros_nodes.py                    # one file
 
@@ -55,8 +56,8 @@ def outcome(returncode: int, output: str) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("paths", nargs="*", help="test files or ids (default: the test paths)")
-    parser.add_argument("-m", dest="marker", default="not slow",
-                        help="marker expression, as pytest's -m (default 'not slow')")
+    parser.add_argument("-m", dest="marker", default="not slow and not ros",
+                        help="marker expression, as pytest's -m (default: the default tier)")
     parser.add_argument("-j", "--jobs", type=int, default=2, help="processes at once (2)")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds per id (900)")
     args = parser.parse_args()

@@ -138,6 +138,7 @@ def ros_args():
     rclpy.try_shutdown()
 
 
+@pytest.mark.ros
 def test_nodes_take_integer_literals_and_a_bearing_file(ros_args, tmp_path: Path) -> None:
     node = ros_args(simulator.SimulatorNode, "-p", "rpm:=1000", "-p", "bearing:=6205",
                     "-p", f"bearing_file:={CATALOGUE}")
@@ -156,6 +157,7 @@ def test_nodes_take_integer_literals_and_a_bearing_file(ros_args, tmp_path: Path
     assert node.get_parameter("bearing_file").value == str(CATALOGUE)  # the old value stays
 
 
+@pytest.mark.ros
 def test_monitor_takes_a_bearing_file_without_metadata(ros_args, tmp_path: Path) -> None:
     path = tmp_path / "mine.yaml"
     path.write_text("name: mine\n" + GEOMETRY)

@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -17,7 +16,7 @@ from bearing_ros import cli
 from bearing_ros.errors import Terminated, one_line
 from bearing_ros.nodes import NODES
 
-from rosproc import use_domain
+from rosproc import Probe, use_domain
 
 TRACEBACK = "Traceback (most recent call last)"
 
@@ -65,6 +64,7 @@ def test_rcl_source_locations_are_dropped() -> None:
                              "Error opening YAML file")
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("sig, status, words", [(signal.SIGINT, 130, "interrupted"),
                                                 (signal.SIGTERM, 143, "terminated (SIGTERM)")])
 def test_a_signal_while_waiting_on_ros_is_one_line(sig, status, words) -> None:
@@ -72,7 +72,8 @@ def test_a_signal_while_waiting_on_ros_is_one_line(sig, status, words) -> None:
     is invalid" (SIGINT) or a traceback."""
     use_domain()
     proc = bearing_ros("param", "list", "nobody_here", "--timeout-s", "60")
-    time.sleep(4)  # inside wait_for_service
+    with Probe() as probe:  # its client node is up: next it waits for the service
+        probe.wait_for_nodes("/bearing_ros_param_client")
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == status, err
@@ -102,6 +103,7 @@ def test_run_help_lists_every_node_parameter(capsys) -> None:
     assert "rpm (double, default 1500.0, [0, 20000] rev/min)" in text
 
 
+@pytest.mark.ros
 def test_run_node_help_and_unknown_arguments_do_not_start_the_node() -> None:
     use_domain()
     helped = bearing_ros("run", "simulator", "--help")
@@ -115,6 +117,7 @@ def test_run_node_help_and_unknown_arguments_do_not_start_the_node() -> None:
                                   "--ros-args") and "\n" not in err.strip()
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("content, words", [
     (None, "--params-file {path}: cannot read (No such file or directory)"),
     ("a: [\n", "--params-file {path}: malformed YAML"),

@@ -64,6 +64,7 @@ def test_the_recorder_and_the_player_do_not_load_the_integrator() -> None:
     assert loads_numba("bearing_ros.nodes.simulator")
 
 
+@pytest.mark.ros
 def test_nodes_start_from_the_params_files() -> None:
     """ROS parses the shipped files; the nodes accept them as their start values."""
     use_domain()
@@ -82,6 +83,7 @@ def test_nodes_start_from_the_params_files() -> None:
             rclpy.try_shutdown()
 
 
+@pytest.mark.ros
 def test_start_values_out_of_range_stop_the_node() -> None:
     use_domain()
     rclpy.init(args=["test", "--ros-args", "-p", "clearance_um:=900.0"])

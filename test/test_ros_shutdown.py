@@ -5,11 +5,14 @@ from __future__ import annotations
 import threading
 import time
 
+import pytest
 import rclpy
 
 from bearing_ros.nodes import monitor
 
 from rosproc import use_domain
+
+pytestmark = pytest.mark.ros
 
 
 def test_a_monitor_stopped_during_an_update_publishes_nothing_after(monkeypatch) -> None:
