@@ -74,9 +74,9 @@ def test_decimate_equals_scipy_lfilter() -> None:
 
 # --- against the reference --------------------------------------------------------------------
 
-REFERENCE_DEFAULT_SUITE = ((1500.0, 20.0), (900.0, 60.0))
-"""The (rpm, clearance_um) of each condition checked in the default suite; the rest run with -m
-slow."""
+REFERENCE_DEFAULT_SUITE = ((1500.0, 20.0),)
+"""The (rpm, clearance_um) of each condition checked in the default tier (each case costs a
+reference solve, about 5 s); the rest run with -m slow."""
 
 
 @pytest.mark.parametrize("condition, rpm, clearance_um", [
@@ -93,7 +93,7 @@ def test_matches_reference(condition: str, rpm: float, clearance_um: float) -> N
 
 @pytest.mark.parametrize("condition, depth_mm", [
     ("outer", 0.1), pytest.param("inner", 0.1, marks=pytest.mark.slow), ("ball", 0.1),
-    ("outer", 0.008)])
+    pytest.param("outer", 0.008, marks=pytest.mark.slow)])
 def test_geometric_spall_matches_reference(condition: str, depth_mm: float) -> None:
     """The geometric profile (the drop follows the ball over the edges; 0.008 mm: the floor in
     reach) against the reference, whose drop is the model's closed form at every instant."""
@@ -148,7 +148,7 @@ def test_ball_impacts_follow_the_load_zone() -> None:
 # --- varying speed ----------------------------------------------------------------------------
 
 @pytest.mark.parametrize("condition, profile", [
-    ("outer", "0:900,0.04:1800"),
+    pytest.param("outer", "0:900,0.04:1800", marks=pytest.mark.slow),
     pytest.param("inner", "0:1800,0.01:1800,0.03:900", marks=pytest.mark.slow),
     ("ball", "0:1200,0.04:1800"),
     pytest.param("normal", "0:1500,0.02:600", marks=pytest.mark.slow)])

@@ -106,6 +106,7 @@ def test_defect_edges_repeat_at_the_fault_frequency(condition: str, rate: str) -
     assert np.allclose(exits - entries, dwell, rtol=1e-9)
 
 
+@pytest.mark.slow  # 10 s: 0.1 s of the reference at rtol 1e-8
 def test_reference_outer_defect_impacts_at_bpfo() -> None:
     """The sensor response of an outer-race defect has its envelope line at BPFO."""
     from scipy.signal import hilbert

@@ -19,7 +19,8 @@ def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean((a - b) ** 2) / np.mean(b**2)))
 
 
-@pytest.mark.parametrize("condition", ["normal", "outer"])
+@pytest.mark.parametrize("condition", [  # each a reference solve, about 5 s
+    pytest.param("normal", marks=pytest.mark.slow), "outer"])
 def test_the_printed_form_matches_its_reference_and_differs_from_ours(condition) -> None:
     op = Operating(condition=condition, clearance_um=20.0)
     printed = make_model("6206", op, Structure(paper_housing=True))
