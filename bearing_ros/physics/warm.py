@@ -15,29 +15,44 @@ import subprocess
 import sys
 
 
-def exercise() -> None:
-    """Run every kernel once on a tiny case (a lock-step block and a lone run with cage slip),
-    compiling or loading each one."""
-    from .batch import simulate_batch
-    from .integrator import simulate
+PARTS = ("lockstep", "lone")
+"""The kernels :func:`exercise` runs, in groups that compile independently: a lock-step block
+(:func:`~bearing_ros.physics.batch.simulate_batch`, about 50 s of CPU cold) and a lone run with
+cage slip (:func:`~bearing_ros.physics.integrator.simulate`, about 35 s)."""
+
+
+def exercise(part: str | None = None) -> None:
+    """Run the kernels of one of :data:`PARTS` (None: all) once on a tiny case, compiling or
+    loading each one."""
     from .model import make_model
 
+    if part not in (None, *PARTS):
+        raise ValueError(f"part must be one of {PARTS} or None, got {part!r}")
     model = make_model()
-    simulate_batch([model], 0.002)
-    simulate(model, 0.002, cage_slip=0.01, seed=0)
+    if part in (None, "lockstep"):
+        from .batch import simulate_batch
+
+        simulate_batch([model], 0.002)
+    if part in (None, "lone"):
+        from .integrator import simulate
+
+        simulate(model, 0.002, cage_slip=0.01, seed=0)
 
 
 @functools.cache
 def cache_kernels() -> None:
-    """Compile the kernels into numba's on-disk cache in a child process (or find them there),
-    so that this process's first kernel call loads them from the cache. Call it before that
-    first call; later calls do nothing.
+    """Compile the kernels into numba's on-disk cache in child processes, one per part of
+    :data:`PARTS` at once (on two cores a cold cache takes the longest part's time, not the
+    sum), or find them there, so that this process's first kernel call loads them from the
+    cache. Call it before that first call; later calls do nothing.
 
     Raises:
-        RuntimeError: when the child process fails (its stderr in the message).
+        RuntimeError: when a child process fails (its stderr in the message).
     """
-    done = subprocess.run([sys.executable, "-c",
-                           "from bearing_ros.physics.warm import exercise; exercise()"],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"compiling the kernels failed: {done.stderr.strip()[-2000:]}")
+    children = [subprocess.Popen([sys.executable, "-c", "from bearing_ros.physics.warm import "
+                                  f"exercise; exercise({part!r})"], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.PIPE, text=True) for part in PARTS]
+    errors = [child.communicate()[1] for child in children]
+    for child, err in zip(children, errors):
+        if child.returncode != 0:
+            raise RuntimeError(f"compiling the kernels failed: {err.strip()[-2000:]}")
