@@ -254,7 +254,7 @@ def test_same_bytes_whatever_the_workers_and_order(tmp_path, reference) -> None:
     """One worker, and three with the shards finishing in reverse order (thread clusters, where
     the reference had two worker processes) give the reference's bytes."""
     def shuffled(task: ShardTask) -> dict:
-        time.sleep(0.3 * (3 - task.index))  # the last shard finishes first
+        time.sleep(0.3 * (3 - task.index))  # the order under test: the last shard first
         return run_shard(task)
 
     from distributed import Client, LocalCluster

@@ -124,19 +124,19 @@ def restart(rig) -> Restart:
     procs["simulator"] = nodes.start("simulator", *SIMULATOR)
     # the first judgement waits for the calibration of this operating point
     first_status(rig, start, 300, "a first update", lambda s: s[1] != DiagnosticStatus.STALE)
-    probe.spin_for(3.0)
+    probe.spin_for(3.0)  # updates of the first run, for the replay to compare
     procs["simulator"].stop(signal.SIGKILL)
     killed = time.monotonic()
     stale = first_status(rig, killed, 10, "STALE after the kill",
                          lambda s: s[1] == DiagnosticStatus.STALE)
-    probe.spin_for(2.5)
+    probe.spin_for(2.5)  # the silence under test: heartbeats while stale
     restarted = time.monotonic()
     procs["simulator"] = nodes.start("simulator", *SIMULATOR)
     resumed = first_status(rig, restarted, 60, "the monitor to see data again",
                            lambda s: s[3].get("stale_reason") == "filling")
     back = first_status(rig, restarted, 60, "an update after the restart",
                         lambda s: s[1] != DiagnosticStatus.STALE)
-    probe.spin_for(3.0)
+    probe.spin_for(3.0)  # updates of the second run, for the replay to compare
     return Restart(killed, stale, restarted, resumed, back)
 
 
@@ -212,7 +212,7 @@ def test_a_10_million_sample_chunk_is_refused_and_costs_nothing_lasting(rig, res
     big = rig["intruder"]
     samples = []
     for _ in range(3):
-        probe.spin_for(0.3)
+        probe.spin_for(0.3)  # the resident size sampled over time, the stream running
         samples.append(rss_mb(pid))
     before = float(np.median(samples))
     n = 10_000_000
@@ -228,7 +228,7 @@ def test_a_10_million_sample_chunk_is_refused_and_costs_nothing_lasting(rig, res
                           lambda s: s[1] == DiagnosticStatus.OK)
     stamps = [s[0] for s in seen.since(sent - 1.0) if s[0] <= update[0]]
     assert max(np.diff(stamps)) < 3.0, np.diff(stamps)
-    probe.spin_for(3.0)
+    probe.spin_for(3.0)  # what the refusal costs once the stream has gone on for a while
     after = rss_mb(pid)
     assert after - before < 50.0, (before, after)
     log = rig["procs"]["monitor"].output()

@@ -170,7 +170,7 @@ def recording(live: Live, clearance_change: Change) -> Recording:
     probe.spin_until(lambda: live.burst.get_subscription_count() > 0, 30, "recorder on /burst")
     for i in range(BURST):
         live.burst.publish(String(data=str(i)))
-    probe.spin_for(0.2)
+    probe.spin_for(0.2)  # the recorder takes the burst before SIGINT (nothing of its own says so)
     last_seen = live.observed.chunks[-1][0]
     exit_code = recorder.stop(signal.SIGINT)
     return Recording(live.tmp / "live.mcap", last_seen, live.malformed_sent, exit_code,
@@ -300,7 +300,7 @@ def test_sigkill_leaves_all_but_the_last_chunk(live: Live) -> None:
     while recorded_chunks(path) < 10:
         assert time.monotonic() < end, f"no 10 chunks in {path} after 60 s:\n{killed.output()}"
         probe.spin_for(0.5)
-    probe.spin_for(1.0)
+    probe.spin_for(1.0)  # chunks written after the first ten: the kill comes mid-stream
     last_seen = obs.chunks[-1][0]
     killed.stop(signal.SIGKILL)
     log = mcap_io.McapLog(path)
@@ -359,7 +359,7 @@ def test_replay_gives_the_same_fault_and_clearance(live: Live, recording: Record
                              f"start_offset_s:={offset_s}", "-p", "rate:=1.5")
         probe.spin_until(lambda: player.proc.poll() is not None, 60, "the player to finish")
         assert player.proc.returncode == 0, player.output()
-        probe.spin_for(1.0)
+        probe.spin_for(1.0)  # the monitor's last updates, a hop after the player's last chunk
         assert len(observed.health) >= 4, monitor.output()
         last = observed.health[-1][1]
         assert last["fault"] == live_last["fault"] == "outer"
@@ -402,7 +402,7 @@ def test_player_loops_and_sigterm_closes_cleanly(tmp_path) -> None:
         assert all(b == (a + 1) % 5 for a, b in zip(order, order[1:])), order
         gaps = [b[1] - a[1] for a, b, i in zip(got, got[1:], order) if i != 4]
         assert all(0.04 < g < 0.25 for g in gaps), gaps  # recorded 0.1 s apart
-        probe.spin_for(0.5)
+        probe.spin_for(0.5)  # the recorder takes the last replayed messages before SIGTERM
         assert recorder.stop(signal.SIGTERM) == 0, recorder.output()
     log = mcap_io.McapLog(copy)
     copied = [mcap_io.decode_string(m.data) for m in log.messages()]

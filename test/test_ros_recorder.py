@@ -61,7 +61,7 @@ def record_for(stream, seconds: float, *params: str, nodes: NodeSet) -> NodeProc
     recorder = nodes.start("recorder", *args)
     stream["probe"].spin_until(lambda: "recording /vibration " in recorder.output()
                                or recorder.proc.poll() is not None, 60, "the recorder")
-    stream["probe"].spin_for(seconds)
+    stream["probe"].spin_for(seconds)  # the recording's length under test
     return recorder
 
 
@@ -211,7 +211,7 @@ def test_player_replays_a_bag_folder_but_not_its_diagnostics(stream, tmp_path,
                          "the player")  # matched before its delay_s is over
         probe.spin_until(lambda p=player: p.proc.poll() is not None, 60, "the player to end")
         assert player.stop() == 0, player.log_path.read_text()
-        probe.spin_for(0.5)
+        probe.spin_for(0.5)  # what is replayed arrives; what is not (statuses) would by now
         assert got == [str(i) for i in range(10)], player.log_path.read_text()
         replayed = [s for s in stream["statuses"] if s.name == "m"]  # diag_message's status
         assert len(replayed) == (10 if expect_status else 0), player.log_path.read_text()

@@ -29,7 +29,7 @@ def test_a_monitor_stopped_during_an_update_publishes_nothing_after(monkeypatch)
 
         def update(name: str, seconds: float) -> list[str]:
             busy.set()
-            time.sleep(seconds)
+            time.sleep(seconds)  # the update's length under test
             return [name]
 
         monkeypatch.setattr(node._core, "chunk", update)
