@@ -8,6 +8,7 @@ The curves of the default settings take minutes to simulate; these tests use a c
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 
 import numpy as np
 
@@ -25,6 +26,17 @@ SETTINGS = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 12
 @functools.lru_cache(maxsize=1)
 def small_calibrator() -> Calibrator:
     return Calibrator(SETTINGS)
+
+
+STATED_WIDTH = replace(SETTINGS, width_offsets_mm=(0.0,))
+"""The small grid with the stated spall width only: for a test that calibrates an operating point
+no other test uses and asks only for the fault call or whether any clearance fits (every width
+searched is a curve more to simulate: 7 s of CPU of the 20 s such a point costs)."""
+
+
+@functools.lru_cache(maxsize=1)
+def stated_width_calibrator() -> Calibrator:
+    return Calibrator(STATED_WIDTH)
 
 
 @functools.lru_cache(maxsize=None)

@@ -15,7 +15,8 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.physics.rig import noise_generator, sensor_output
 
-from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, simulated, small_calibrator
+from monitor_support import (FS, LOAD_N, NOISE_RMS, RPM, simulated, small_calibrator,
+                             stated_width_calibrator)
 
 B6206 = get_bearing("6206")
 
@@ -189,6 +190,6 @@ def test_a_real_outer_race_fault_is_not_explained_by_varying_compliance(cwru_dir
     healthy-fit bound of 25), and no clearance is consistent with it."""
     x = np.load(cwru_dir / "cwru_130_OR007at6_0_DE.npy") * 9.80665
     _, report = estimator.assess_record(x, 12000.0, get_bearing("6205"), 1797.0,
-                                        calibrator=small_calibrator())
+                                        calibrator=stated_width_calibrator())
     assert report.fault == "outer" and report.fault_confidence > 0.9
     assert not math.isfinite(report.clearance_um)
