@@ -1,43 +1,24 @@
 """The clearance estimate, the ISO class and the health level of an analysed window.
 
-Pure NumPy, no ROS. Clearances are in micrometres; curves come from
+Pure NumPy, no ROS. Clearances are in micrometres; the mixtures come from
 :mod:`bearing_ros.analysis.calibration`.
 
-**Inversion.** A window's indicators ``f`` give, at every clearance ``c`` of the fine grid and
-every spall width ``w`` of the :class:`~bearing_ros.analysis.calibration.Surface` (a fault; one
-curve for a healthy bearing), the residual ``r = f - mu(c, w)`` and the cost
-``chi2 = r^T S^-1 r`` under the marginal covariance ``S(c, w)``: the windows' scatter and
-correlation plus the nuisance columns (load, housing and contact damping, housing mass: what the
-rig may be off in, :mod:`bearing_ros.analysis.calibration`), so indicators enter weighted by how
-well they track clearance against everything else that moves them, and correlated ones are not
-counted twice. The estimate minimises the deviance ``chi2 + log det S``; the clearance interval
-holds every clearance, and the width interval every width, with a deviance within ``3.84 s`` of
-the minimum at some value of the other (the 95 % profile-likelihood bound of one parameter),
-where ``s = max(1, chi2_min / (k - 1))`` widens it when the model explains the window worse than
-its own scatter (k indicators). Beyond a reduced cost of :data:`FIT_LIMIT` no clearance is
-consistent with the window and none is given.
-
-**The sensor gain.** By default it is unknown (:data:`~bearing_ros.analysis.calibration.
-GAIN_PRIOR` None): the clearance comes from the gain-free indicators (kurtosis, crest factor,
-spectral entropy and centroid; ``log(rms)`` left out of the marginal), which a gain error changes
-only through the signal-to-noise ratio. With a prior (``CalibrationSettings.gain_prior``, e.g.
-0.1 for +/-10 %) ``log(rms)`` enters with the gain's variance added, and the estimate is kept
-only where it lies inside the gain-free interval (else the gain-free one is given, with a note).
-:attr:`~bearing_ros.analysis.calibration.Curve.weights` (the report's ``weights``) gives each
-indicator's share of the Fisher information under the marginal variance.
+**Inversion.** A window's (or a record's mean of ``n`` windows') indicators are judged by the
+mixture over the bank's rig draws at the window's operating point
+(:class:`~bearing_ros.analysis.calibration.Mixture`: from the calibration surface, or a bank
+simulated at that point): the clearance is the posterior median, the interval the union of the
+central 95 % and the 95 % profile over the draws, and no clearance is given when no draw of the
+rig prior explains the window (best chi2 beyond the settings' ``guard``, reduced cost beyond
+:data:`FIT_LIMIT`). The sensor gain is a coordinate of the draws, so ``log(rms)`` takes part. The
+spall width of a fault is the draws' posterior mean. ``weights`` (the report's) gives each
+indicator's share of the Fisher information of the draws' mean curve near the estimate.
 
 **A baseline** (:func:`fit_baseline`): a window of this rig at a known clearance (measured, or
-assumed from its ISO class with the class's spread) tells what the model does not: the offset of
-its indicators from the model's at that clearance and spall width, the gain's ``log`` in
-``log(rms)`` included. A later window of the same condition is inverted with that offset added
-to every clearance (the rig's departure taken as constant), ``log(rms)`` included, under the
-window's scatter plus the offset's plus what the nuisances may do to the *change* from the
-baseline's clearance (``J(c) - J(c_b)`` at their priors); its spall width may not be more than
-:data:`~bearing_ros.analysis.calibration.WIDTH_SHRINK_MM` below the baseline's (a spall does not
-shrink). The estimate is kept only where it lies inside the interval without the baseline, else
-none is given: where the rig departs from the model in ways a constant offset does not carry
-(several quantities off at once), the two disagree, and no answer is better than a tight wrong
-one. A window of another condition than the baseline's is estimated without it.
+assumed from its ISO class with the class's spread) weights the draws by how well each explains
+it (:class:`~bearing_ros.analysis.calibration.Baseline`); every later window, at any speed,
+load and condition, is judged with those weights. Where the weighted answer falls outside the
+interval without the baseline the rig has changed, or departs from the model more than the
+baseline shows: the answer without it is given, with a note (widened, never a tight wrong one).
 
 **Fault.** The envelope lines decide the fault
 (:func:`~bearing_ros.analysis.decision.decide_fault`). One physical effect needs the model: a
@@ -45,20 +26,21 @@ healthy bearing with clearance vibrates at the ball-pass frequency (varying comp
 model each ball entering the load zone excites the structural resonances, so a healthy simulated
 bearing shows BPFO lines in its envelope spectrum. An ``outer`` call (or ``unknown`` leaning to
 outer) is therefore kept only when the healthy model does not explain the window: it is turned into
-``none`` when the normal-condition curve describes it (gain-free reduced cost at most
-:data:`HEALTHY_FIT_LIMIT`) and fits better than the outer-race surface, both judged without
+``none`` when the normal-condition mixture describes it (gain-free reduced cost at most
+:data:`HEALTHY_FIT_LIMIT`) and fits better than the outer-race one, both judged without
 ``log(rms)``: the lines are ratios to their background and the fits gain-free, so a sensor gain
-error reaches the fault call only through the signal-to-noise ratio (tested: x0.5 and x2 give
-the same call). Inner-race and ball lines cannot come from varying compliance
-and are never overridden.
+error reaches the fault call only through the signal-to-noise ratio. Inner-race and ball lines
+cannot come from varying compliance and are never overridden.
 
-**Health rules** (:func:`health_level`):
+**Health rules** (:func:`health_level`): the clearance's level follows its interval, not the
+point (research issue 22: the point rule raised 50 false ERRORs in 288 off-model cases, the
+interval rule none):
 
 - ``ERROR``: an outer or inner race fault with confidence >= :data:`HIGH_CONFIDENCE`, or the
-  clearance estimate beyond the largest C5 clearance of the bearing's bore.
+  whole clearance interval beyond the largest C5 clearance of the bearing's bore.
 - ``WARN``: any other fault call (a race fault with lower confidence, ``ball``, ``unknown``), or
-  the clearance estimate above the upper limit of the nominal class (CN).
-- ``OK``: otherwise.
+  the whole interval above the upper limit of the nominal class (CN).
+- ``OK``: otherwise; an interval that reaches beyond C5 is noted ("may be beyond C5").
 """
 
 from __future__ import annotations
@@ -74,24 +56,22 @@ from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_b
 from ..physics.model import Operating, Structure
 from .diagnostics import Analysis, analyze
 from .diagnostics_config import DiagnosticsConfig
-from .calibration import (CLEARANCE_INDICATORS, Baseline, Calibrator, Curve,
-                          OperatingPoint, Surface, baseline_point_key, record_indicators)
+from .calibration import (Baseline, Calibrator, Judgement, Mixture,
+                          OperatingPoint, baseline_from, draws_key, indicator_vector,
+                          record_windows)
 
-FIT_LIMIT = 4.0
-"""Largest reduced cost (chi2_min / k under the marginal covariance, nuisances included) at which
-a clearance is consistent with the window: about the 99.9 % quantile of chi2 with k - 1 = 4
-degrees of freedom (18.5), over k. Beyond it no clearance is reported: the rig departs from the
-model by more than the priors allow (a gain far off, a real rig the model was not built for)."""
+FIT_LIMIT = 3.0
+"""Largest reduced cost (best chi2 / k) at which a window is judged: the default guard (chi2
+15 over k = 5 indicators; research issue 22: 96.2 % honest, 98.3 % answered over 288 off-model
+cases, against 95.1 % at 30). Beyond it no draw of the rig prior explains the window (a rig the
+model was not built for) and no clearance is reported."""
 
 HEALTHY_FIT_LIMIT = FIT_LIMIT
-"""Largest gain-free reduced cost at which the healthy curve may explain an ``outer`` call
-(varying compliance): the healthy model must be consistent with the window. It was 25 before the
-nuisances were marginalised (the healthy model then fitted the CWRU records at 230-460); under
-the marginal covariance the CWRU outer-race record 130 fits the healthy curve at less than 25,
-and 25 turned its call into ``none``."""
+"""Largest gain-free reduced cost at which the healthy mixture may explain an ``outer`` call
+(varying compliance): the healthy model must be consistent with the window."""
 
 POOR_FIT = 2.0
-"""Reduced cost above which the report notes that the interval was widened."""
+"""Reduced cost above which the report notes that the model explains the window poorly."""
 
 HIGH_CONFIDENCE = 0.8
 """Fault confidence from which a race fault is an ERROR."""
@@ -102,7 +82,7 @@ NOMINAL_CLASS = "CN"
 HEALTH_LEVELS: tuple[str, ...] = ("OK", "WARN", "ERROR")
 
 CONDITION_OF_FAULT = {"none": "normal", "outer": "outer", "inner": "inner"}
-"""The fault calls the model has curves for, and those curves' condition (a clearance is
+"""The fault calls the model has banks for, and those banks' condition (a clearance is
 estimated, and a baseline may be taken, only for these)."""
 
 REPORT_FIELDS: tuple[str, ...] = ("fault", "fault_confidence", "clearance_um", "clearance_um_low",
@@ -115,15 +95,16 @@ diagnostic values); the feature keys are :func:`~bearing_ros.analysis.diagnostic
 
 @dataclass(frozen=True)
 class ClearanceEstimate:
-    """A clearance with its interval, um, and how well the curve explains the window.
+    """A clearance with its interval, um, and how well the model explains the window.
 
     Attributes:
-        clearance_um, low_um, high_um: estimate and interval.
-        reduced_cost: chi2_min / k (about 1 when the model explains the window).
-        at_edge: the estimate sits at the end of the calibrated range (the truth may lie beyond).
+        clearance_um, low_um, high_um: estimate and interval (NaN estimate: none given).
+        reduced_cost: best chi2 / k (about 1 when a draw explains the window).
+        at_edge: the interval reaches the end of the calibrated range (the truth may lie
+            beyond).
         width_mm, width_low_mm, width_high_mm: the spall width estimated with it and its
             interval, mm (NaN for a healthy bearing).
-        weights: the indicators' weights of the curve inverted.
+        weights: the indicators' weights near the estimate.
     """
 
     clearance_um: float
@@ -137,34 +118,20 @@ class ClearanceEstimate:
     weights: dict[str, float] = field(default_factory=dict)
 
 
-PROFILE_DELTA = 3.84
-"""chi2 increase that bounds the interval: the 95 % quantile of chi2 with one degree of freedom."""
+def from_judgement(j: Judgement, mixture: Mixture) -> ClearanceEstimate:
+    """The estimate of a :class:`~bearing_ros.analysis.calibration.Judgement`."""
+    return ClearanceEstimate(j.clearance_um, j.low_um, j.high_um, j.reduced_cost,
+                             j.high_um >= mixture.fine_um[-1], j.width_mm, j.width_low_mm,
+                             j.width_high_mm, mixture.weights_at(j.clearance_um))
 
 
-def estimate_clearance(features: Mapping[str, float], curve: Curve | Surface,
-                       gain_free: bool = False, baseline: Baseline | None = None
-                       ) -> ClearanceEstimate:
-    """Invert one window's indicators on a curve or a surface (clearance x spall width; see the
-    module docstring); ``gain_free``: without ``log(rms)``, so that no gain error changes the
-    result; ``baseline``: relative to it (:func:`fit_baseline`; surfaces only)."""
-    if baseline is None:
-        cost, weights = curve.cost(features, gain_free), curve.weights
-    elif isinstance(curve, Surface):
-        cost = curve.cost(features, gain_free, baseline)
-        weights = curve.weights_given(baseline)
-    else:
-        raise TypeError("a baseline needs a Surface")
-    chi2, deviance = (np.atleast_2d(a) for a in cost)
-    j, i = np.unravel_index(int(np.argmin(deviance)), deviance.shape)
-    k = len(CLEARANCE_INDICATORS) - gain_free
-    best = float(chi2[j, i])
-    scale = max(1.0, best / (k - 1))
-    inside = deviance <= deviance[j, i] + PROFILE_DELTA * scale
-    c, w = curve.fine_um, curve.widths_mm
-    cs, ws = np.flatnonzero(inside.any(axis=0)), np.flatnonzero(inside.any(axis=1))
-    return ClearanceEstimate(float(c[i]), float(c[cs[0]]), float(c[cs[-1]]), best / k,
-                             i in (0, c.size - 1), float(w[j]), float(w[ws[0]]),
-                             float(w[ws[-1]]), dict(weights))
+def estimate_clearance(features: Mapping[str, float] | np.ndarray, mixture: Mixture,
+                       baseline: Baseline | None = None) -> ClearanceEstimate:
+    """Judge one window's (or a record's mean) indicators by ``mixture`` (see the module
+    docstring); ``baseline``: with its draws' weights."""
+    f = features if isinstance(features, np.ndarray) else indicator_vector(dict(features))
+    return from_judgement(mixture.judge(f, None if baseline is None else baseline.weights),
+                          mixture)
 
 
 # --- the report -----------------------------------------------------------------------------------
@@ -188,9 +155,11 @@ def iso_class(clearance_um: float, bearing: Bearing, low_um: float | None = None
     return "/".join(names) if len(names) <= 2 else f"{names[0]} to {names[-1]}"
 
 
-def health_level(fault: str, confidence: float, clearance_um: float,
-                 bearing: Bearing) -> tuple[str, list[str]]:
-    """OK / WARN / ERROR and the reasons, by the rules of the module docstring."""
+def health_level(fault: str, confidence: float, clearance_um: float, bearing: Bearing,
+                 low_um: float | None = None, high_um: float | None = None
+                 ) -> tuple[str, list[str]]:
+    """OK / WARN / ERROR and the reasons, by the rules of the module docstring: the clearance by
+    its interval ``[low_um, high_um]`` (None: the point alone, an interval of no width)."""
     reasons: list[str] = []
     level = 0
     table = clearance_table(bearing.bore)
@@ -202,14 +171,20 @@ def health_level(fault: str, confidence: float, clearance_um: float,
         level = max(level, 1)
         reasons.append(f"fault {fault} (confidence {confidence:.2f})")
     if math.isfinite(clearance_um):
-        top = max(high for _, high in table.values())
-        if clearance_um > top:
+        low = clearance_um if low_um is None or not math.isfinite(low_um) else low_um
+        high = clearance_um if high_um is None or not math.isfinite(high_um) else high_um
+        top = max(hi for _, hi in table.values())
+        nominal = table[NOMINAL_CLASS][1] if NOMINAL_CLASS in table else math.inf
+        if low > top:
             level = 2
-            reasons.append(f"clearance {clearance_um:.1f} um beyond C5 (> {top:g} um)")
-        elif NOMINAL_CLASS in table and clearance_um > table[NOMINAL_CLASS][1]:
+            reasons.append(f"clearance beyond C5: {clearance_um:.1f} um, the whole interval "
+                           f"above {top:g} um")
+        elif low > nominal:
             level = max(level, 1)
-            reasons.append(f"clearance {clearance_um:.1f} um above {NOMINAL_CLASS} "
-                           f"(> {table[NOMINAL_CLASS][1]:g} um)")
+            reasons.append(f"clearance above {NOMINAL_CLASS}: {clearance_um:.1f} um, the whole "
+                           f"interval above {nominal:g} um")
+        if high > top and low <= top:
+            reasons.append(f"clearance may be beyond C5 (interval reaches {high:g} um)")
     return HEALTH_LEVELS[level], reasons
 
 
@@ -272,106 +247,101 @@ class HealthReport:
 
 
 def assess(analysis: Analysis, point: OperatingPoint, calibrator: Calibrator,
-           clearance_features: Mapping[str, float] | None = None,
+           clearance_vector: np.ndarray | None = None, n_windows: int = 1,
            end_sample: int = 0, use_model: bool = True,
-           baseline: Baseline | None = None) -> HealthReport:
+           baseline: Baseline | None = None, straddles: bool = False) -> HealthReport:
     """Fault, clearance, ISO class and health of an analysed window.
 
     Args:
         analysis: :func:`diagnostics.analyze` of the window (signal in m/s^2).
         point: the operating point the window was taken at.
-        calibrator: where the curves come from.
-        clearance_features: indicators to invert instead of the analysis' own (e.g. the mean
-            over the calibration-length windows of a longer record).
+        calibrator: where the mixtures come from.
+        clearance_vector, n_windows: indicators to judge instead of the analysis' own, the mean
+            of ``n_windows`` windows (:func:`~bearing_ros.analysis.calibration.record_windows`:
+            a longer record's).
         end_sample: carried into the report.
         use_model: False for the lines alone: no calibration, no varying-compliance check, no
             clearance (for a machine the model does not describe). An order-tracked window
             (:attr:`~bearing_ros.analysis.diagnostics.Analysis.order_tracked`) is judged so too.
-        baseline: a window of this rig at a known clearance (:func:`fit_baseline`): the
-            clearance relative to it (see the module docstring); the fault call is made without
+        baseline: the draws' weights a window of this rig at a known clearance gave
+            (:func:`fit_baseline`; see the module docstring); the fault call is made without
             it, as always.
+        straddles: the window holds samples from before a change of the operating point (no
+            clearance: it holds two points).
     """
     decision = analysis.decision
-    features = clearance_features or analysis.features
+    f = indicator_vector(analysis.features) if clearance_vector is None else clearance_vector
     fault, confidence = decision.fault, decision.confidence
     notes: list[str] = []
     unknown = ClearanceEstimate(math.nan, math.nan, math.nan, math.nan, False)
     if not use_model or analysis.order_tracked:
         level, reasons = health_level(fault, confidence, math.nan, point.bearing)
         why = ("the speed varies in the window: fault lines over shaft angle (orders), no "
-               "clearance (the curves hold at one speed)" if analysis.order_tracked
+               "clearance (the banks hold at one speed)" if analysis.order_tracked
                else "fault lines only (no model)")
         return _report(analysis, fault, confidence, unknown, level, reasons + [why], point,
                        end_sample)
 
-    def fit(condition: str, gain_free: bool = False,
-            given: Baseline | None = None) -> ClearanceEstimate:
+    def mixture(condition: str, gain_free: bool = False) -> Mixture | None:
         try:
-            return estimate_clearance(features, calibrator.surface(point, condition), gain_free,
-                                      given)
+            return calibrator.mixture(point, condition, n_windows, gain_free)
         except (RuntimeError, ValueError) as exc:  # e.g. no static equilibrium at this point
             if not gain_free:
                 notes.append(f"no {condition} calibration: {exc}")
+            return None
+
+    def judged(condition: str) -> ClearanceEstimate:
+        """The clearance of ``condition``, with the baseline's weights where they carry."""
+        m = mixture(condition)
+        if m is None:
             return unknown
-
-    def agrees(est: ClearanceEstimate, free: ClearanceEstimate) -> bool:
-        """``est`` lies inside the gain-free interval ``free`` (or there is none)."""
-        return free.low_um <= est.clearance_um <= free.high_um or not math.isfinite(free.low_um)
-
-    def gain_checked(condition: str, free: ClearanceEstimate) -> ClearanceEstimate:
-        """The estimate with ``log(rms)`` (the gain within its prior) where it agrees with the
-        gain-free one, else (and when the gain is unknown) the gain-free one; given a baseline,
-        the estimate relative to it, kept only inside the interval without it."""
-        if baseline is not None and not baseline.applies_at(point):
-            notes.append("the baseline was taken at another operating point (or with other "
-                         "model code): clearance without it")
-        elif baseline is not None and baseline.condition != condition:
-            notes.append(f"the baseline is {baseline.condition}, this window {condition}: "
-                         "clearance without it")
-        elif baseline is not None:
-            est = fit(condition, given=baseline)
-            if agrees(est, free):
-                return est
-            notes.append(f"relative to the baseline {est.clearance_um:g} um, outside the "
-                         f"interval without it [{free.low_um:g}, {free.high_um:g}] um (the rig "
-                         "changed, or departs from the model more than the baseline shows): no "
-                         "clearance given")
-            return replace(unknown, reduced_cost=est.reduced_cost)
-        if calibrator.settings.gain_prior is None:
+        free = from_judgement(m.judge(f), m)
+        if baseline is None:
             return free
-        est = fit(condition)
-        if agrees(est, free):
+        if not baseline.applies_at(point, calibrator.settings):
+            notes.append("the baseline was taken on another rig, sensor or model version: "
+                         "clearance without it")
+            return free
+        est = from_judgement(m.judge(f, baseline.weights), m)
+        if not math.isfinite(free.clearance_um) or \
+                free.low_um <= est.clearance_um <= free.high_um:
             return est
-        notes.append("the signal level disagrees with the other indicators (a sensor gain "
-                     "outside its prior?): clearance from the gain-free indicators")
+        notes.append(f"with the baseline {est.clearance_um:g} um, outside the interval without "
+                     f"it [{free.low_um:g}, {free.high_um:g}] um (the rig changed, or departs "
+                     "from the model more than the baseline shows): clearance without it")
         return free
+
+    def gain_free_cost(condition: str) -> float:
+        m = mixture(condition, gain_free=True)
+        return math.inf if m is None else m.judge(f).reduced_cost
 
     condition = CONDITION_OF_FAULT.get(fault)
     if decision.family == "outer":  # an outer call, or unknown leaning to outer
         # judged without log(rms): no gain error can change the fault call
-        healthy, faulty = fit("normal", True), fit("outer", True)
-        if healthy.reduced_cost <= HEALTHY_FIT_LIMIT and \
-                healthy.reduced_cost < faulty.reduced_cost:
+        healthy, faulty = gain_free_cost("normal"), gain_free_cost("outer")
+        if healthy <= HEALTHY_FIT_LIMIT and healthy < faulty:
             fault, condition = "none", "normal"
-            confidence = faulty.reduced_cost / (faulty.reduced_cost + healthy.reduced_cost)
+            confidence = faulty / (faulty + healthy) if math.isfinite(faulty) else 1.0
             notes.append("ball-pass lines explained by varying compliance")
-            est = gain_checked("normal", healthy)
-        else:
-            est = gain_checked("outer", faulty) if fault == "outer" else unknown
+    if straddles and condition is not None:
+        notes.append("the window spans a change of the operating point: no clearance")
+        est = unknown
     else:
-        est = unknown if condition is None else gain_checked(condition, fit(condition, True))
-    if est.reduced_cost > FIT_LIMIT:
+        est = unknown if condition is None else judged(condition)
+    if condition is not None and not math.isfinite(est.clearance_um) \
+            and math.isfinite(est.reduced_cost):
         notes.append(f"no clearance is consistent with this window (reduced cost "
-                     f"{est.reduced_cost:.3g}, best clearance {est.clearance_um:g} um): "
-                     "no clearance given")
+                     f"{est.reduced_cost:.3g} > {FIT_LIMIT:g}: no rig of the prior explains "
+                     "it): no clearance given")
         est = replace(unknown, reduced_cost=est.reduced_cost)
     elif est.reduced_cost > POOR_FIT:
         notes.append(f"the model explains this window poorly (reduced cost "
-                     f"{est.reduced_cost:.3g}): interval widened")
-    level, reasons = health_level(fault, confidence, est.clearance_um, point.bearing)
+                     f"{est.reduced_cost:.3g})")
+    level, reasons = health_level(fault, confidence, est.clearance_um, point.bearing,
+                                  est.low_um, est.high_um)
     reasons += notes
-    if est.at_edge:
-        reasons.append("clearance at the edge of the calibrated range")
+    if est.at_edge and math.isfinite(est.clearance_um):
+        reasons.append("clearance interval reaches the end of the calibrated range")
     return _report(analysis, fault, confidence, est, level, reasons, point, end_sample)
 
 
@@ -390,17 +360,17 @@ def _report(analysis: Analysis, fault: str, confidence: float, est: ClearanceEst
         spall_width_mm_high=est.width_high_mm, weights=est.weights)
 
 
-def fit_baseline(report: HealthReport, features: Mapping[str, float], point: OperatingPoint,
-                 calibrator: Calibrator, clearance_um: float,
-                 clearance_sd_um: float = 0.0) -> Baseline:
-    """A baseline from a window of known clearance (see
-    :meth:`~bearing_ros.analysis.calibration.Surface.baseline`): ``report`` is the window's own
-    assessment (its fault call picks the curves), ``features`` its clearance indicators.
+def fit_baseline(report: HealthReport, features: Mapping[str, float] | np.ndarray,
+                 point: OperatingPoint, calibrator: Calibrator, clearance_um: float,
+                 clearance_sd_um: float = 0.0, n_windows: int = 1) -> Baseline:
+    """A baseline from a window (or a record's mean of ``n_windows``) of known clearance: the
+    posterior over the bank's draws (:func:`~bearing_ros.analysis.calibration.baseline_from`);
+    ``report`` is the window's own assessment (its fault call picks the condition).
 
     Raises:
         ValueError: a baseline whose fault the model does not describe (ball, unknown, no
-            model), a clearance outside the calibrated range, or a baseline the model cannot
-            explain at its clearance (reduced cost beyond :data:`FIT_LIMIT`), in one line.
+            model), a clearance outside the calibrated range, or a baseline no draw explains at
+            its clearance (reduced cost beyond :data:`FIT_LIMIT`), in one line.
     """
     condition = CONDITION_OF_FAULT.get(report.fault)
     if condition is None or not report.weights:
@@ -408,9 +378,9 @@ def fit_baseline(report: HealthReport, features: Mapping[str, float], point: Ope
                          f"this one was judged {report.fault} "
                          f"({'; '.join(report.reasons) or 'no model fit'})")
     check_baseline_clearance(clearance_um, clearance_sd_um)
-    base = replace(calibrator.surface(point, condition).baseline(features, clearance_um,
-                                                                 clearance_sd_um),
-                   point_key=baseline_point_key(point))
+    f = features if isinstance(features, np.ndarray) else indicator_vector(dict(features))
+    base = baseline_from(calibrator.mixture(point, condition, n_windows), f, clearance_um,
+                         clearance_sd_um, draws_key(point, calibrator.settings))
     if base.reduced_cost > FIT_LIMIT:
         raise ValueError(f"the model does not explain the baseline at {clearance_um:g} um "
                          f"({condition}; reduced cost {base.reduced_cost:.3g} > {FIT_LIMIT:g}): "
@@ -504,11 +474,12 @@ def assess_record(x: np.ndarray, fs_hz: float, bearing: Bearing | str, rpm: floa
     point = OperatingPoint(bearing, rpm, load_n, fs_hz, defect_width_mm, defect_depth_mm,
                            noise_rms, channel, min(window_s, x.size / fs_hz), structure,
                            config=config)
-    features = record_indicators(x, fs_hz, point.window_s, config)
-    report = assess(analysis, point, calibrator, features, end_sample=x.size,
+    windows = record_windows(x, fs_hz, point.window_s, config)
+    vector, n = windows.mean(axis=0), len(windows)
+    report = assess(analysis, point, calibrator, vector, n, end_sample=x.size,
                     use_model=use_model, baseline=baseline)
     if baseline_clearance_um is not None:
-        report = replace(report, baseline=fit_baseline(report, features, point, calibrator,
+        report = replace(report, baseline=fit_baseline(report, vector, point, calibrator,
                                                   baseline_clearance_um,
-                                                  baseline_clearance_sd_um))
+                                                  baseline_clearance_sd_um, n))
     return analysis, report

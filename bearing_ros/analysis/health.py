@@ -2,9 +2,11 @@
 
 Pure Python, no ROS. The fault call and the clearance each give a level per window
 (:func:`~bearing_ros.analysis.estimator.health_level`); the published level is the higher of two
-filtered levels. The clearance level moves at once when the estimate's whole 95 % interval lies
-beyond a class limit; otherwise a level moves only when the last ``hysteresis_updates`` windows
-all put it on the same side, and then to the level all of them support. The fault level moves
+filtered levels. The clearance level is the interval's: it rises at once when the estimate's
+whole 95 % interval lies beyond a class limit and falls at once when the whole interval lies
+below it (the point estimate alone never raises it); otherwise a level moves only when the last
+``hysteresis_updates`` windows all put it on the same side, and then to the level all of them
+support. The fault level moves
 only that way (a fault call has no interval).
 """
 
@@ -75,8 +77,8 @@ class HealthFilter:
             def rank(c: float) -> int:
                 return HEALTH_LEVELS.index(health_level("none", 0.0, c, bearing)[0])
 
-            self._clearance.step(rank(report.clearance_um), rank(report.clearance_um_low),
-                                 rank(report.clearance_um_high))
+            low = rank(report.clearance_um_low)  # the interval's level, not the point's
+            self._clearance.step(low, low, rank(report.clearance_um_high))
         else:
             self._clearance.step(None)
         level = HEALTH_LEVELS[max(self._fault.level, self._clearance.level)]

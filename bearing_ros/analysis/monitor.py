@@ -53,8 +53,8 @@ class RollingMonitor:
         noise_rms: sensor noise, m/s^2, simulated into the calibration.
         defect_width_mm, defect_depth_mm: assumed spall size for the fault curves.
         config: analysis settings.
-        calibrator: curve source (default: a memory-only :class:`~bearing_ros.analysis.
-            calibration.Calibrator` of this monitor's own).
+        calibrator: mixture source (default: a :class:`~bearing_ros.analysis.calibration.
+            Calibrator` of this monitor's own, with the shipped surface and a memory store).
         structure: the rig the curves assume.
         use_model: False for the fault lines alone (see :func:`assess`).
 
@@ -87,6 +87,7 @@ class RollingMonitor:
                                      structure, config=self.analyzer.config)
         self.baseline: Baseline | None = None
         self._mark: tuple[float, float, str] | None = None
+        self._changed_at = 0  # stream index of the last change of operating point
 
     def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
                       source: str = "") -> None:
@@ -119,8 +120,11 @@ class RollingMonitor:
     def set_operating(self, **changes: float) -> None:
         """Change ``rpm``, ``load_n``, ``noise_rms``, ``defect_width_mm`` or ``defect_depth_mm``.
 
-        A new speed restarts the window; the others apply from the next report. Raises
-        :class:`ValueError` (and changes nothing) for an unknown name or a bad value.
+        A new speed restarts the window; the others apply at once, and the windows that still
+        hold samples from before the change get no clearance (they hold two operating points):
+        the first window wholly after it is judged at the new point, from the surface when it
+        covers the point (no calibration, no gap). Raises :class:`ValueError` (and changes
+        nothing) for an unknown name or a bad value.
         """
         allowed = {"rpm", "load_n", "noise_rms", "defect_width_mm", "defect_depth_mm"}
         unknown = set(changes) - allowed
@@ -129,12 +133,16 @@ class RollingMonitor:
                              f"changeable: {', '.join(sorted(allowed))}")
         point = replace(self._point, **{k: float(v) for k, v in changes.items()})
         self.analyzer.set_speed(point.rpm)
+        if point != self._point:
+            self._changed_at = self.analyzer.position
         self._point = point
 
     def prepare(self, conditions: Sequence[str] = ("normal", "outer", "inner")) -> None:
-        """Make the curves of the current point now (they are otherwise made on first need)."""
+        """Make the mixtures of the current point now (they are otherwise made on first need)."""
         for condition in conditions:
-            self.calibrator.surface(self._point, condition)
+            self.calibrator.mixture(self._point, condition)
+            if condition in ("normal", "outer"):  # the varying-compliance check's
+                self.calibrator.mixture(self._point, condition, gain_free=True)
 
     def push(self, samples: np.ndarray, *, first_sample: int | None = None,
              fs_hz: float | None = None, shaft_hz: np.ndarray | None = None
@@ -147,10 +155,12 @@ class RollingMonitor:
         if fs_hz is not None and fs_hz != self._point.fs_hz:
             self._point = replace(self._point, fs_hz=float(fs_hz), config=self.analyzer.config)
         out = Reports()
+        window = self.analyzer.window_samples
         for a in analyses:
             mark, self._mark = self._mark, None
             report = assess(a, self._point, self.calibrator, end_sample=a.end_sample,
-                            use_model=self.use_model, baseline=None if mark else self.baseline)
+                            use_model=self.use_model, baseline=None if mark else self.baseline,
+                            straddles=a.end_sample - window < self._changed_at)
             out.reports.append(report if mark is None
                                else self._take_baseline(a, report, *mark, out))
         return out

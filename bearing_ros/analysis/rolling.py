@@ -104,6 +104,12 @@ class RollingAnalyzer:
         self._next_index: int | None = None  # stream index the next pushed sample must have
         self._position = 0        # stream index one past the newest sample in the buffer
 
+    @property
+    def position(self) -> int:
+        """Stream index one past the newest sample taken in (the pending part of a hop
+        included)."""
+        return self._position + self._pending.size
+
     def set_speed(self, rpm: float) -> None:
         """A new nominal speed: the window restarts (lines of two speeds would smear)."""
         fault_frequencies(self.bearing, rpm)

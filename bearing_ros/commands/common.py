@@ -122,17 +122,24 @@ def rig_from_args(args: argparse.Namespace) -> Rig:
 
 
 def add_calibration_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--calibration-cache DIR|memory``: where calibration curves are kept between runs."""
+    """``--surface FILE|none``: the calibration surface; ``--calibration-cache DIR|memory``:
+    where banks simulated on demand (points outside the surface) are kept between runs;
+    ``--exact-rig``."""
+    parser.add_argument(
+        "--surface", metavar="FILE", default="",
+        help="calibration surface (bearing-ros calibrate): a point inside it is judged at once; "
+             "'none': every point calibrated on demand (default: the surface shipped with the "
+             "package, the paper's rig, 900-1800 rpm x 800-3200 N, 25.6 kHz, noise 1 m/s^2)")
     parser.add_argument(
         "--calibration-cache", metavar="DIR", default="",
-        help="directory of the calibration-curve cache, shared by runs and processes; "
-             f"'{MEMORY_ONLY}' keeps curves in memory only (default: $BEARING_ROS_CACHE, else "
-             f"{default_cache_dir()})")
+        help="directory of the cache of calibrations made on demand, shared by runs and "
+             f"processes; '{MEMORY_ONLY}' keeps them in memory only (default: "
+             f"$BEARING_ROS_CACHE, else {default_cache_dir()})")
     parser.add_argument(
         "--exact-rig", action="store_true",
-        help="take the assumed rig as exactly the model (no nuisances, gain known, the stated "
-             "spall only): a self-consistency check on the model's own records; on any other "
-             "rig a wrong clearance with a tight interval")
+        help="take the assumed rig as exactly the model (no rig prior, the stated spall "
+             "only): a self-consistency check on the model's own records; on any other rig a "
+             "wrong clearance with a tight interval")
 
 
 def kept_baseline(path: Path) -> Baseline:
@@ -150,10 +157,17 @@ def kept_baseline(path: Path) -> Baseline:
 
 
 def calibrator_from_args(args: argparse.Namespace) -> Calibrator:
-    """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--calibration-cache`` and
-    ``--exact-rig``."""
+    """The :class:`~bearing_ros.analysis.calibration.Calibrator` of ``--surface``,
+    ``--calibration-cache`` and ``--exact-rig``.
+
+    Raises:
+        ValueError: for a surface file that cannot be used (one line).
+    """
     from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
     from ..analysis.calibration.store import open_store
+    from ..analysis.calibration.surface import named_surface
 
     settings = EXACT_RIG if args.exact_rig else CalibrationSettings()
-    return Calibrator(settings, store=open_store(args.calibration_cache))
+    return Calibrator(settings, store=open_store(args.calibration_cache),
+                      surface=named_surface(args.surface))
+

@@ -44,11 +44,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 class ProgressLine:
-    """A bar with records, records/s and ETA on a terminal; one line per shard otherwise."""
+    """A bar with records, records/s and ETA on a terminal; one line per shard otherwise
+    (``label``: what is made, ``unit``: what a shard is called)."""
 
-    def __init__(self, stream: TextIO | None = None) -> None:
+    def __init__(self, stream: TextIO | None = None, label: str = "dataset",
+                 unit: str = "shard") -> None:
         self.stream = sys.stderr if stream is None else stream
         self.tty = self.stream.isatty()
+        self.label, self.unit = label, unit
 
     def __call__(self, p) -> None:
         eta = "--" if math.isnan(p.eta_s) else f"{int(p.eta_s) // 60}:{int(p.eta_s) % 60:02d}"
@@ -57,11 +60,11 @@ class ProgressLine:
         if self.tty:
             filled = BAR_WIDTH * p.records_done // max(1, p.records_total)
             end = "\n" if p.shards_done == p.shards_total else ""
-            print(f"\rdataset [{'#' * filled}{'.' * (BAR_WIDTH - filled)}] {counts}  ", end=end,
-                  file=self.stream, flush=True)
+            bar = "#" * filled + "." * (BAR_WIDTH - filled)
+            print(f"\r{self.label} [{bar}] {counts}  ", end=end, file=self.stream, flush=True)
         else:
-            print(f"dataset: shard {p.shard} done ({p.shards_done}/{p.shards_total} shards, "
-                  f"{counts})", file=self.stream, flush=True)
+            print(f"{self.label}: {self.unit} {p.shard} done ({p.shards_done}/{p.shards_total} "
+                  f"{self.unit}s, {counts})", file=self.stream, flush=True)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -69,6 +69,7 @@ from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
 from ..analysis.calibration.store import open_store
+from ..analysis.calibration.surface import named_surface
 from ..analysis.status import STALE, Events, Update, status_name
 from ..analysis.stream_facts import MonitorSettings, StreamFacts
 from ..analysis.stream_monitor import StreamMonitor
@@ -129,8 +130,14 @@ PARAMETERS = (
               "start, written when a baseline is set, removed when it is dropped (only a "
               "baseline file: another file or a link there is left alone); '': not kept",
               read_only=True),
+    ParamSpec("surface_file", "",
+              "calibration surface (bearing-ros calibrate): an operating point inside it is "
+              "judged at once, a load or speed change followed without calibrating; '': the "
+              "surface shipped with the package (the paper's rig, 900-1800 rpm x 800-3200 N, "
+              "25.6 kHz, noise 1 m/s^2); 'none': every point calibrated", read_only=True),
     ParamSpec("calibration_cache", "",
-              "directory of the calibration-curve cache shared with other processes; '': "
+              "directory of the cache of calibrations made on demand (points outside the "
+              "surface), shared with other processes; '': "
               f"$BEARING_ROS_CACHE, else ~/.cache/bearing_ros; '{MEMORY_ONLY}': in memory only",
               read_only=True),
 )
@@ -151,7 +158,9 @@ class MonitorNode(Node, StoppableNode):
         settings = MonitorSettings(p["window_s"], p["hop_s"], CHANNELS.index(p["channel"]),
                                    p["max_chunk_s"], p["hysteresis_updates"],
                                    rig=load_rig_file(p["structure_file"]))
-        self._core = StreamMonitor(settings, Calibrator(store=open_store(p["calibration_cache"])),
+        calibrator = Calibrator(store=open_store(p["calibration_cache"]),
+                                surface=named_surface(p["surface_file"]))
+        self._core = StreamMonitor(settings, calibrator,
                                    fallback=fallback, use_stream_meta=p["use_stream_meta"])
         self._baseline_file = Path(p["baseline_file"]) if p["baseline_file"] else None
         self._kept = self._load_baseline()

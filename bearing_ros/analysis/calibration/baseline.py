@@ -1,103 +1,91 @@
-"""A window of the rig at a known clearance, which later windows are estimated relative to.
+"""A window of the rig at a known clearance: the posterior over the bank's draws it gives.
 
-:class:`Baseline` (made by :meth:`.surface.Surface.baseline`) and its JSON file format
-(:meth:`Baseline.to_json`, :meth:`Baseline.save`, :meth:`Baseline.load`);
-:func:`baseline_point_key`, which tells whether a baseline applies at an operating point.
+:class:`Baseline` (made by :func:`baseline_from`) and its JSON file format
+(:meth:`Baseline.to_json`, :meth:`Baseline.save`, :meth:`Baseline.load`); :func:`draws_key`,
+which tells whether a baseline applies to a rig.
+
+The baseline identifies the rig, not an offset of the indicators at one operating point: each
+draw of the bank (:mod:`~.prior`: gain, damping, masses, load, spall width...) is weighted by how
+well it explains the baseline's window at its stated clearance (or an ISO class's spread), and
+every later window, at its own load, speed and condition, is judged with those weights
+(:meth:`~.bank.Mixture.judge`): the draws are the same everywhere, so the posterior carries to
+every point and condition. Where the baseline identifies little (a quiet healthy window under
+sensor noise) the weights stay near uniform (:attr:`Baseline.ess`, the effective number of draws)
+and the answer stays as wide as without it.
 """
 
 from __future__ import annotations
 
-import functools
+import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ...io.files import write_replacing
 from ...limits import LIMITS
-from .key import code_key
-from .settings import CLEARANCE_INDICATORS, OperatingPoint
+from ...physics.version import MODEL_VERSION
+from .bank import Mixture
+from .settings import CalibrationSettings, OperatingPoint
 
-BASELINE_FORMAT = 1
-FIELDS = ("format", "offset", "scatter", "jac", "nuisances", "condition", "clearance_um",
-          "clearance_sd_um", "width_mm", "reduced_cost", "point_key")
+BASELINE_FORMAT = 2
+FIELDS = ("format", "weights", "condition", "clearance_um", "clearance_sd_um", "width_mm",
+          "reduced_cost", "ess", "draws_key")
 """The keys of a baseline file (:meth:`Baseline.to_json`)."""
 MAX_FILE_BYTES = 1 << 20
-"""The largest baseline file read, bytes (one is about 2 kB)."""
-LEVEL_BOUND = math.log(1e6)
-"""The largest ``|offset[0]|``: the level ratio (:attr:`Baseline.level_ratio`) lies between 1e-6
-and 1e6 of the model's (120 dB either way), beyond any sensor gain (``sensor_gain`` <= 100) or
-rig; past about 709 its ``exp`` overflows."""
-OFFSET_BOUND = LIMITS["record_fs_hz"].high
-"""The largest ``|offset|`` of the other indicators, their scatter's square root and ``|jac|``
-(1e6): the widest is the centroid's, a difference of two frequencies below the Nyquist frequency
-of the fastest record (500 kHz); kurtosis, crest factor and entropy of a real window are far
-smaller. Within it the estimator's squares (1e12) are far from overflowing."""
+"""The largest baseline file read, bytes (one is about 1 kB)."""
 
 
-@functools.lru_cache(maxsize=64)
-def baseline_point_key(point: OperatingPoint) -> str:
-    """A key of what a baseline depends on besides itself: the operating point (its stated spall
-    width aside: the baseline finds its own) and the model code (:func:`~.key.source_hash`).
-    Remembered: a monitor asks for it every window, and hashing costs 0.1 ms."""
-    return code_key({"point": asdict(replace(point, defect_width_mm=0.0))})
-
-
-WIDTH_SHRINK_MM = 0.1
-"""How far below a baseline's spall width a later window's may be estimated, mm: a spall does not
-shrink (the tolerance is the width grid's resolution twice)."""
+def draws_key(point: OperatingPoint, settings: CalibrationSettings) -> str:
+    """What a baseline's weights refer to: the bank's draws of this rig (bearing, structure,
+    prior, count, seed) and the model version; the same at every speed, load and condition."""
+    draws = settings.rig_draws(point.structure)
+    text = json.dumps({"bearing": point.bearing.name, "draws": draws.round(12).tolist(),
+                       "prior": [repr(c) for c in settings.prior], "model": MODEL_VERSION,
+                       "sensor": [point.fs_hz, point.noise_rms, point.channel, point.window_s]},
+                      sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 @dataclass(frozen=True)
 class Baseline:
-    """A window of the rig at a known clearance (:meth:`.surface.Surface.baseline`), which later
-    windows are estimated relative to.
+    """The posterior over the bank's draws given a window at a known clearance.
 
     Attributes:
-        offset: the baseline's indicators minus the model's at its clearance and spall width
-            (:data:`CLEARANCE_INDICATORS`, ``log(rms)`` first): what the rig adds, the gain's
-            ``log`` included, carried to every clearance.
-        scatter: covariance of ``offset`` (the window scatter, and the clearance's uncertainty
-            along the curve's slope).
-        jac: the nuisance columns at the baseline (k, p): the rig's departure moves the
-            indicators by ``J(c) - jac`` more at clearance ``c`` than at the baseline, which a
-            window's covariance holds, each nuisance at its prior.
-        nuisances: their names (:attr:`.curve.Curve.nuisances`).
-        condition: the curves the baseline was fitted on.
+        weights: each draw's posterior weight (M,), summing to 1.
+        condition: the baseline window's condition.
         clearance_um, clearance_sd_um: its clearance, um, and that value's standard deviation.
-        width_mm: its spall width, mm (NaN when healthy).
-        reduced_cost: how well the model explains it, gain-free (chi2 / (k - 1)).
-        point_key: :func:`baseline_point_key` of the operating point it was taken at (``""``:
-            not stated); a window at another point (the spall width aside), or judged by other
-            model code, is estimated without it.
+        width_mm: the draws' posterior mean spall width, mm (NaN when healthy).
+        reduced_cost: how well the best draw explains it (chi2 / k).
+        ess: the weights' effective number of draws (``1 / sum w^2``; M: the baseline told
+            nothing).
+        draws_key: :func:`draws_key` of the rig it was taken on (``""``: any).
     """
 
-    offset: np.ndarray
-    scatter: np.ndarray
-    jac: np.ndarray
-    nuisances: tuple[str, ...]
+    weights: np.ndarray
     condition: str
     clearance_um: float
     clearance_sd_um: float
     width_mm: float
     reduced_cost: float
-    point_key: str = ""
+    ess: float
+    draws_key: str = ""
 
-    def applies_at(self, point: OperatingPoint) -> bool:
-        """Whether a window at ``point`` may be estimated relative to this baseline."""
-        return not self.point_key or self.point_key == baseline_point_key(point)
+    def applies_at(self, point: OperatingPoint, settings: CalibrationSettings) -> bool:
+        """Whether windows at ``point`` may be judged with these weights (the same rig's
+        draws; any speed, load and condition)."""
+        return not self.draws_key or self.draws_key == draws_key(point, settings)
 
     def to_json(self) -> str:
         """The baseline as JSON (:meth:`from_json` reads it), e.g. to keep it across restarts."""
-        return json.dumps({"format": BASELINE_FORMAT, "offset": self.offset.tolist(),
-                           "scatter": self.scatter.tolist(), "jac": self.jac.tolist(),
-                           "nuisances": list(self.nuisances), "condition": self.condition,
-                           "clearance_um": self.clearance_um,
+        return json.dumps({"format": BASELINE_FORMAT, "weights": self.weights.tolist(),
+                           "condition": self.condition, "clearance_um": self.clearance_um,
                            "clearance_sd_um": self.clearance_sd_um,
                            "width_mm": self.width_mm if math.isfinite(self.width_mm) else None,
-                           "reduced_cost": self.reduced_cost, "point_key": self.point_key})
+                           "reduced_cost": self.reduced_cost, "ess": self.ess,
+                           "draws_key": self.draws_key})
 
     def save(self, path: Path) -> None:
         """Write :meth:`to_json` to ``path`` atomically (a reader never sees half a file), where
@@ -141,17 +129,15 @@ class Baseline:
         try:
             d = json.loads(text)
             if d.get("format") != BASELINE_FORMAT:
-                raise ValueError(f"format {d.get('format')!r}, expected {BASELINE_FORMAT}")
-            k = len(CLEARANCE_INDICATORS)
-            offset, scatter = np.asarray(d["offset"], float), np.asarray(d["scatter"], float)
-            jac, nuisances = np.asarray(d["jac"], float), tuple(str(n) for n in d["nuisances"])
-            if offset.shape != (k,) or scatter.shape != (k, k) or \
-                    jac.shape != (k, len(nuisances)):
-                raise ValueError("offset, scatter or jac of the wrong shape")
+                raise ValueError(f"format {d.get('format')!r}, expected {BASELINE_FORMAT} "
+                                 "(a baseline of an older version: take it again)")
+            weights = np.asarray(d["weights"], float)
+            if weights.ndim != 1 or weights.size < 1:
+                raise ValueError("weights of the wrong shape")
             width = math.nan if d["width_mm"] is None else float(d["width_mm"])
-            out = cls(offset, scatter, jac, nuisances, str(d["condition"]),
-                      float(d["clearance_um"]), float(d["clearance_sd_um"]), width,
-                      float(d["reduced_cost"]), str(d["point_key"]))
+            out = cls(weights, str(d["condition"]), float(d["clearance_um"]),
+                      float(d["clearance_sd_um"]), width, float(d["reduced_cost"]),
+                      float(d["ess"]), str(d["draws_key"]))
         except (KeyError, TypeError, AttributeError, json.JSONDecodeError) as exc:
             raise ValueError(f"not a baseline ({type(exc).__name__}: {exc})") from None
         refusal = out.refusal()
@@ -160,17 +146,15 @@ class Baseline:
         return out
 
     def refusal(self) -> str | None:
-        """Why these values cannot be a baseline (one line), or None: every value finite, the
-        clearance within its limit (:data:`~bearing_ros.limits.LIMITS`), its sd in [0, the
-        clearance's upper limit], the spall width NaN or within its limit, the cost >= 0, the
-        level within :data:`LEVEL_BOUND`, the other offsets, the scatter's square root and the
-        nuisance columns within :data:`OFFSET_BOUND`, the scatter's variances >= 0."""
-        arrays = {"offset": self.offset, "scatter": self.scatter, "jac": self.jac}
-        for name, values in arrays.items():
-            if not np.all(np.isfinite(values)):
-                return f"non-finite values in {name}"
+        """Why these values cannot be a baseline (one line), or None: weights finite, >= 0 and
+        summing to 1, the clearance within its limit (:data:`~bearing_ros.limits.LIMITS`), its
+        sd in [0, the clearance's upper limit], the spall width NaN or within its limit, the
+        cost and the effective size finite and >= 0."""
         clearance = LIMITS["clearance_um"]
+        w = self.weights
         checks = (
+            None if np.all(np.isfinite(w)) and np.all(w >= 0) and abs(w.sum() - 1) < 1e-6
+            else "weights must be finite, >= 0 and sum to 1",
             clearance.reason("clearance_um", self.clearance_um),
             None if 0.0 <= self.clearance_sd_um <= clearance.high else
             f"clearance_sd_um must lie in [0, {clearance.high:g}], got {self.clearance_sd_um:g}",
@@ -178,36 +162,43 @@ class Baseline:
             LIMITS["defect_width_mm"].reason("width_mm", self.width_mm),
             None if math.isfinite(self.reduced_cost) and self.reduced_cost >= 0.0 else
             f"reduced_cost must be finite and >= 0, got {self.reduced_cost:g}",
-            None if abs(self.offset[0]) <= LEVEL_BOUND else
-            f"level ratio exp({self.offset[0]:g}) outside [1e-06, 1e+06]",
-            None if np.all(np.abs(self.offset[1:]) <= OFFSET_BOUND)
-            and np.all(np.abs(self.jac) <= OFFSET_BOUND)
-            and np.all(np.abs(self.scatter) <= OFFSET_BOUND ** 2) else
-            f"offset, jac or scatter beyond {OFFSET_BOUND:g} (squared for the scatter)",
-            None if np.all(np.diag(self.scatter) >= 0.0) else "negative variances in scatter")
+            None if math.isfinite(self.ess) and self.ess >= 0.0 else
+            f"ess must be finite and >= 0, got {self.ess:g}")
         return next((c for c in checks if c), None)
 
     def describe(self) -> str:
-        """One line: clearance, condition, spall width, level ratio."""
+        """One line: clearance, condition, spall width, how much it singles out."""
         sd = f" +/- {self.clearance_sd_um:.1f}" if self.clearance_sd_um else ""
         width = f", spall {self.width_mm:.2f} mm" if math.isfinite(self.width_mm) else ""
-        return (f"{self.clearance_um:g}{sd} um, {self.condition}{width}, level x"
-                f"{self.level_ratio:.3g} of the model's")
+        return (f"{self.clearance_um:g}{sd} um, {self.condition}{width}, rig draws "
+                f"{self.ess:.1f} of {self.weights.size} effective")
 
-    @property
-    def level_ratio(self) -> float:
-        """The record's RMS over the model's at the baseline: the sensor gain, times what the
-        rig's other departures do to the level."""
-        return math.exp(float(self.offset[0]))
 
-    def columns(self, names: tuple[str, ...]) -> np.ndarray:
-        """:attr:`jac` in the order of ``names`` (a column the baseline lacks: zero)."""
-        index = {name: i for i, name in enumerate(self.nuisances)}
-        out = np.zeros((self.jac.shape[0], len(names)))
-        for j, name in enumerate(names):
-            if name in index:
-                out[:, j] = self.jac[:, index[name]]
-        return out
+def baseline_from(mixture: Mixture, features: np.ndarray, clearance_um: float,
+                  clearance_sd_um: float = 0.0, key: str = "") -> Baseline:
+    """The posterior over the draws given a record's indicator vector at ``clearance_um``
+    (+/- ``clearance_sd_um``: a Gaussian over the estimate's grid), judged by ``mixture``.
+
+    Raises:
+        ValueError: for a clearance outside the mixture's grid.
+    """
+    fine = mixture.fine_um
+    if not fine[0] - 1e-9 <= clearance_um <= fine[-1] + 1e-9:
+        raise ValueError(f"baseline clearance {clearance_um:g} um outside the calibrated "
+                         f"range {fine[0]:g}-{fine[-1]:g} um")
+    chi2, ll = mixture.loglik(features)
+    if clearance_sd_um > 0:
+        prior = np.exp(-0.5 * ((fine - clearance_um) / clearance_sd_um) ** 2)
+    else:
+        prior = (np.abs(fine - clearance_um) == np.abs(fine - clearance_um).min()).astype(float)
+    at = prior @ mixture.t                                   # (P*C,)
+    lik = (np.exp(ll - ll.max()) * at[None, :]).sum(axis=1)  # (M,)
+    weights = lik / lik.sum()
+    width = math.nan if mixture.widths_mm is None else float(weights @ mixture.widths_mm)
+    near = at > 0
+    best = float(chi2[:, near].min()) if near.any() else float(chi2.min())
+    return Baseline(weights, mixture.condition, float(clearance_um), float(clearance_sd_um),
+                    width, best / mixture.k, float(1.0 / (weights ** 2).sum()), key)
 
 
 def _read_small(path: Path) -> str:
@@ -229,7 +220,8 @@ def _read_small(path: Path) -> str:
 def check_replaceable(path: Path, verb: str) -> None:
     """Raises ValueError (``PATH: why; not VERB``) unless ``path`` is no file, or a baseline
     file: a link, something not a file, or a file that is no baseline file (a JSON object of
-    :data:`FIELDS` in format :data:`BASELINE_FORMAT`, whatever its values) is a user's, kept."""
+    a baseline's keys, in format :data:`BASELINE_FORMAT` or the first one, whatever its values)
+    is a user's, kept."""
     refusal = _not_replaceable(path)
     if refusal:
         raise ValueError(f"{path}: {refusal}; not {verb}")
@@ -248,7 +240,7 @@ def _not_replaceable(path: Path) -> str | None:
         return f"cannot be read ({exc.strerror or exc})"
     except ValueError:  # JSONDecodeError too
         return "not a baseline file"
-    if not isinstance(data, dict) or data.get("format") != BASELINE_FORMAT \
-            or not set(FIELDS) <= set(data):
+    if not isinstance(data, dict) or data.get("format") not in (1, BASELINE_FORMAT) \
+            or not {"condition", "clearance_um", "clearance_sd_um"} <= set(data):
         return "not a baseline file"
     return None

@@ -1,116 +1,130 @@
-"""The :class:`Calibrator`: curves and surfaces on demand, kept in a store.
+"""The :class:`Calibrator`: the mixture a window at an operating point is judged by, from a
+surface or simulated on demand, kept.
 
-A curve is simulated (:func:`~.simulate.make_curve`) the first time its key
-(:func:`~.key.calibration_key`) is asked for and kept in the calibrator's
-:mod:`~.store` (memory, or disk shared between processes); a :class:`~.surface.Surface` is
-made of the store's curves of a fault's spall widths.
+A point inside the calibrator's :class:`~.surface.Surface` (by default the one shipped with the
+package, :func:`shipped_surface`) is judged at once from the surface's nodes; any other point
+gets its own bank per condition (:func:`~.bank.simulate_node`, about 25 CPU s per condition),
+kept in the calibrator's :mod:`~.store` under :func:`~.key.calibration_key` as soon as it is
+made (an interrupted calibration keeps the conditions it finished). The mixtures of the last
+:data:`RECENT_MIXTURES` (point, condition, windows) are kept: a monitor switching between
+operating points finds them again.
 """
 
 from __future__ import annotations
 
-import math
+import functools
 import threading
 from collections import OrderedDict
 from dataclasses import replace
+from pathlib import Path
 
-from ...limits import LIMITS
-from .curve import Curve
+from ...physics.model import Operating
+from .bank import Bank, Mixture, simulate_node
 from .key import calibration_key
-from .settings import MIN_WIDTH_MM, CalibrationSettings, OperatingPoint
-from .simulate import make_curve
-from .store import CurveStore, MemoryStore
-from .surface import Surface
+from .settings import CalibrationSettings, OperatingPoint
+from .store import BankStore, MemoryStore
+from .surface import Surface, SurfaceError
 
-RECENT_KEYS = 256
-"""Most (operating point, condition) -> key entries a :class:`Calibrator` remembers (hashing the
-key costs more than a monitor update may spend)."""
+RECENT_MIXTURES = 64
+"""Most mixtures a :class:`Calibrator` keeps (about 0.5 MB each at 4 nodes)."""
+SHIPPED_SURFACE = Path(__file__).resolve().parents[2] / "data" / "surface_6206_paper.npz"
+"""The surface shipped with the package: the paper's rig, 6206, 25.6 kHz, noise 1 m/s^2,
+900-1800 rpm x 800-3200 N (``bearing-ros calibrate``; docs/monitor.md)."""
+
+
+@functools.lru_cache(maxsize=1)
+def shipped_surface() -> Surface | None:
+    """:data:`SHIPPED_SURFACE`, read once; None when it is missing or refused (another model
+    version: see :meth:`~.surface.Surface.load`)."""
+    try:
+        return Surface.load(SHIPPED_SURFACE)
+    except SurfaceError:
+        return None
 
 
 class Calibrator:
-    """Curves on demand, kept in a store; thread-safe.
+    """Mixtures on demand; thread-safe.
 
     Args:
-        settings: how curves are made.
-        store: where curves are kept (:class:`~.store.MemoryStore` by default; a
+        settings: how banks are made and judged.
+        store: where on-demand banks are kept (:class:`~.store.MemoryStore` by default; a
             :class:`~.store.DiskStore` shares them between processes and runs).
+        surface: the surface points inside it are judged from (default: the shipped one,
+            :func:`shipped_surface`; None: every point simulated).
     """
 
     def __init__(self, settings: CalibrationSettings = CalibrationSettings(),
-                 store: CurveStore | None = None) -> None:
+                 store: BankStore | None = None, surface: Surface | None | str = "shipped"
+                 ) -> None:
         self.settings = settings
         self.store = MemoryStore() if store is None else store
-        self._keys: OrderedDict[tuple[OperatingPoint, str, bool], str] = OrderedDict()
-        self._surfaces: OrderedDict[tuple[OperatingPoint, str], Surface] = OrderedDict()
-        self._lock = threading.Lock()
+        self.surface = shipped_surface() if surface == "shipped" else surface
+        self._mixtures: OrderedDict[tuple, Mixture] = OrderedDict()
+        self._lock = threading.RLock()
         self.simulations = 0
-        """Curves simulated by this calibrator (not found in its store)."""
+        """Banks simulated by this calibrator (not found in its store)."""
 
-    def key(self, point: OperatingPoint, condition: str, bare: bool = False) -> str:
-        """:func:`calibration_key` of a curve (``bare``: without nuisance columns), remembered for
-        the last :data:`RECENT_KEYS`."""
-        item = (point, condition, bare)
-        key = self._keys.get(item)
-        if key is None:
-            key = calibration_key(point, condition, self._settings(bare))
-            self._keys[item] = key
-            if len(self._keys) > RECENT_KEYS:
-                self._keys.popitem(last=False)
-        else:
-            self._keys.move_to_end(item)
-        return key
+    def on_demand_point(self, point: OperatingPoint) -> OperatingPoint:
+        """The point a bank is simulated at: the stated spall width does not enter where the
+        width is a draw coordinate."""
+        if any(c.name == "defect_width_mm" for c in self.settings.prior):
+            return replace(point, defect_width_mm=Operating.defect_width_mm)
+        return point
 
-    def _settings(self, bare: bool) -> CalibrationSettings:
-        return replace(self.settings, nuisances=()) if bare else self.settings
+    def covers(self, point: OperatingPoint) -> bool:
+        """Whether ``point`` is judged from the surface (no simulation)."""
+        return self.surface is not None and self.surface.covers(point, self.settings)
 
-    def cached(self, point: OperatingPoint, condition: str, bare: bool = False) -> Curve | None:
-        """The curve if the store has it, without simulating."""
-        with self._lock:
-            return self.store.get(self.key(point, condition, bare))
+    def ready(self, point: OperatingPoint, conditions: tuple[str, ...]) -> bool:
+        """Whether every condition's mixture at ``point`` can be had without simulating."""
+        if self.covers(point):
+            return all(c in self.surface.conditions for c in conditions)
+        return all(self.store.get(self.key(point, c)) is not None for c in conditions)
 
-    def curve(self, point: OperatingPoint, condition: str, bare: bool = False) -> Curve:
-        """The curve, simulated on the first request for this point and condition (``bare``:
-        without the nuisances' stepped runs).
+    def key(self, point: OperatingPoint, condition: str) -> str:
+        """:func:`calibration_key` of an on-demand bank."""
+        return calibration_key(self.on_demand_point(point), condition, self.settings)
+
+    def bank(self, point: OperatingPoint, condition: str) -> Bank:
+        """The bank of ``point`` and ``condition``, simulated on the first request.
 
         The store's lock for the key is held while simulating, so processes sharing a disk store
-        simulate a curve once: the others wait and read it.
+        simulate a bank once: the others wait and read it.
         """
-        with self._lock:
-            key = self.key(point, condition, bare)
-            curve = self.store.get(key)
-            if curve is not None:
-                return curve
-            with self.store.lock(key):
-                curve = self.store.get(key)  # made by another process meanwhile?
-                if curve is None:
-                    curve = make_curve(point, condition, self._settings(bare))
-                    self.simulations += 1
-                    self.store.put(key, curve)
-            return curve
+        key = self.key(point, condition)
+        bank = self.store.get(key)
+        if bank is not None:
+            return bank
+        with self.store.lock(key):
+            bank = self.store.get(key)  # made by another process meanwhile?
+            if bank is None:
+                at = self.on_demand_point(point)
+                windows = simulate_node(at, condition, self.settings,
+                                        self.settings.rig_draws(at.structure))
+                bank = Bank.from_windows(condition, self.settings.clearances_um, windows)
+                self.simulations += 1
+                self.store.put(key, bank)
+        return bank
 
-    def widths_mm(self, point: OperatingPoint, condition: str) -> list[float]:
-        """The spall widths of ``condition``'s surface, mm (none for a healthy bearing)."""
-        if condition == "normal":
-            return []
-        stated = point.defect_width_mm
-        return sorted(w for w in (round(stated + d, 9) for d in self.settings.width_offsets_mm)
-                      if w >= MIN_WIDTH_MM and LIMITS["defect_width_mm"].contains(w))
-
-    def surface(self, point: OperatingPoint, condition: str) -> Surface:
-        """The :class:`Surface` of a point and condition: the stated width's curve with its
-        nuisance columns and the other widths' bare curves, each from the store (simulated on
-        first need); the last :data:`RECENT_KEYS` surfaces are kept."""
-        item = (point, condition)
-        surface = self._surfaces.get(item)
-        if surface is not None:
-            return surface
-        stated = self.curve(point, condition)
-        widths = self.widths_mm(point, condition)
-        curves = [stated if w == point.defect_width_mm else
-                  self.curve(replace(point, defect_width_mm=w), condition, bare=True)
-                  for w in widths]
-        surface = Surface(widths or [math.nan], curves or [stated], stated)
+    def mixture(self, point: OperatingPoint, condition: str, n_windows: int = 1,
+                gain_free: bool = False) -> Mixture:
+        """The :class:`~.bank.Mixture` a record of ``n_windows`` windows at ``point`` is judged
+        by (``gain_free``: without ``log(rms)``)."""
+        item = (self.on_demand_point(point), condition, int(n_windows), gain_free)
         with self._lock:
-            self._surfaces[item] = surface
-            if len(self._surfaces) > RECENT_KEYS:
-                self._surfaces.popitem(last=False)
-        return surface
+            mixture = self._mixtures.get(item)
+            if mixture is not None:
+                self._mixtures.move_to_end(item)
+                return mixture
+        s = self.settings
+        if self.covers(point) and condition in self.surface.conditions:
+            mixture = self.surface.mixture(point, condition, s, n_windows, gain_free)
+        else:
+            draws = s.rig_draws(point.structure)
+            mixture = Mixture([(self.bank(point, condition), 1.0, 1.0)], s.fine_um, n_windows,
+                              s.kernel, s.guard, s.widths_mm(draws), gain_free)
+        with self._lock:
+            self._mixtures[item] = mixture
+            while len(self._mixtures) > RECENT_MIXTURES:
+                self._mixtures.popitem(last=False)
+        return mixture

@@ -20,7 +20,7 @@ import numpy as np
 
 from .settings import CalibrationSettings, OperatingPoint
 
-CALIBRATION_FORMAT = 2
+CALIBRATION_FORMAT = 3
 
 PACKAGE = Path(__file__).resolve().parents[2]
 """The ``bearing_ros`` directory: the root of the source files :func:`source_files` finds."""
@@ -124,21 +124,21 @@ def calibration_key(point: OperatingPoint, condition: str,
                     settings: CalibrationSettings) -> str:
     """A stable hex key of everything a curve depends on."""
     return code_key({"format": CALIBRATION_FORMAT, "condition": condition,
-                     "point": asdict(point), "settings": asdict(settings)})
+                     "point": asdict(point), "settings": settings.build_signature()})
 
 
 def code_key(parts: Mapping[str, Any]) -> str:
     """A stable hex key of ``parts`` (dataclasses as :func:`~dataclasses.asdict`) and of the
     code (:func:`source_hash`)."""
-    text = json.dumps(_jsonable({**parts, "code": source_hash()}), sort_keys=True)
+    text = json.dumps(jsonable({**parts, "code": source_hash()}), sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
+        return {k: jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, float):
         return repr(value)
     return value

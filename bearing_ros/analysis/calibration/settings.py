@@ -1,23 +1,23 @@
-"""What a curve is made for and how: the operating point, the nuisances, the settings.
+"""What a bank is made for and how: the operating point and the settings.
 
 :class:`OperatingPoint` (bearing, speed, load, sample rate, spall size, sensor noise, channel,
-window, rig, indicator settings), :class:`Nuisance` and the default :data:`NUISANCES`,
-:class:`CalibrationSettings` (clearance grid, windows, seed, nuisances, gain prior, spall widths)
-and :data:`EXACT_RIG`; :data:`CLEARANCE_INDICATORS`, the indicators every curve holds.
+window, rig, indicator settings), :class:`CalibrationSettings` (clearance nodes, windows, seed,
+the rig prior and its draws, the mixture's kernel and guard); :data:`CLEARANCE_INDICATORS`, the
+indicators every bank holds.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
 from ...defaults import WINDOW_S
-from ...limits import LIMITS
 from ...physics.bearing import Bearing
 from ...physics.model import Operating, Structure
 from ..diagnostics_config import DiagnosticsConfig
+from .prior import DRAW_SEED, DRAWS, PRIOR, Coordinate, draw_rigs
 
 CLEARANCE_INDICATORS: tuple[str, ...] = ("rms", "kurtosis", "crest_factor", "entropy",
                                          "centroid_hz")
@@ -28,7 +28,7 @@ peak, RMS and the envelope fault lines highest for defective bearings. Peak is R
 factor, both inverted here; the envelope line amplitudes are left out because the demodulation band
 the kurtogram picks changes between neighbouring clearances and with it their scale. How much each
 indicator counts is measured again at every operating point: the Fisher information of its
-calibration curve (:attr:`.curve.Curve.weights`)."""
+calibration (:meth:`.bank.Mixture.weights_at`)."""
 
 
 @dataclass(frozen=True)
@@ -78,86 +78,72 @@ class OperatingPoint:
                          defect_depth_mm=self.defect_depth_mm)
 
 
-@dataclass(frozen=True)
-class Nuisance:
-    """A quantity the assumed rig or operating point may be off in, and its prior.
-
-    Attributes:
-        name: ``load_n`` or a :class:`~bearing_ros.physics.model.Structure` field.
-        step: the stepped run's factor.
-        sigmas: prior standard deviations the step spans (2: the step is the 95 % half-range).
-    """
-
-    name: str
-    step: float
-    sigmas: float = 2.0
-
-    def stepped(self, point: "OperatingPoint", up: bool = True) -> "OperatingPoint":
-        """``point`` with this quantity stepped up (times ``step``) or down (over it); a step
-        beyond the field's range is left out (the point unchanged)."""
-        on_point = self.name == "load_n"
-        old = getattr(point if on_point else point.structure, self.name)
-        new = old * self.step if up else old / self.step
-        if not LIMITS[self.name].contains(new):
-            new = old
-        if on_point:
-            return replace(point, **{self.name: new})
-        return replace(point, structure=replace(point.structure, **{self.name: new}))
-
-
-NUISANCES: tuple[Nuisance, ...] = (
-    Nuisance("load_n", 1.1),                        # +/-10 % of the stated load
-    Nuisance("housing_damping_ns_per_m", 2.0),      # x/÷ 2
-    Nuisance("contact_damping_ratio", 2.0),         # x/÷ 2 (0.05-0.2 about 0.1)
-    Nuisance("housing_mass_kg", 1.2),               # +/-20 %
-)
-"""The default nuisances: each step is the 95 % half-range of its prior."""
-
-GAIN_PRIOR: float | None = None
-"""Default 95 % half-range of the sensor's gain, relative; None: unknown (the clearance from the
-gain-free indicators alone). Measured with ``bearing-ros bench-monitor --mismatch``: a prior of
-+/-10 % (0.1; accelerometers are specified to +/-5-10 %) gave 89.3 % honest cases over the grid,
-against 95.2 % with the gain unknown (where only the gain was off by <= 10 %: MAE 4.1 against
-5.0 um, intervals 43 against 54 um wide): a gain far off, or several quantities at once, moved
-the estimate with a consistent fit."""
-
-WIDTH_OFFSETS_MM: tuple[float, ...] = (-0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4)
-"""Spall widths calibrated around the stated one, mm (those below :data:`MIN_WIDTH_MM` left
-out): the range the spall width is searched in."""
-MIN_WIDTH_MM = 0.1
-WIDTH_STEP_MM = 0.05
-"""Spacing of the width grid the inversion searches (linear between calibrated widths), mm."""
+BUILD_SETTINGS = ("clearances_um", "windows", "settle_s", "seed", "prior", "draws", "draw_seed")
+"""The :class:`CalibrationSettings` fields a bank is made with (the kernel, guard and estimate
+grid only judge: changing them reuses every bank)."""
 
 
 @dataclass(frozen=True)
 class CalibrationSettings:
-    """How a curve is made.
+    """How a bank is made and judged.
 
     Attributes:
-        clearances_um: simulated clearances, um (ascending).
-        windows: windows per clearance, back to back (they must not overlap: overlapping
-            windows share their noise and would understate the scatter).
+        clearances_um: the clearance nodes, um (ascending; 10 um apart: the mixture takes the
+            two neighbours of a clearance between them).
+        windows: windows per record, back to back (they must not overlap: overlapping windows
+            share their noise and would understate the scatter).
         settle_s: simulated time discarded before the first window, s.
-        seed: noise seed of the calibration runs.
-        fine_step_um: spacing of the interpolated grid the inversion searches, um.
-        nuisances: what the rig may be off in (:class:`Nuisance`; empty: the model is the rig).
-        gain_prior: 95 % half-range of the sensor's gain, relative (0: the gain is known; None:
-            unknown, ``log(rms)`` left out of the clearance estimate).
-        width_offsets_mm: the spall widths of a fault's :class:`~.surface.Surface`, around the
-            stated one.
+        seed: integrator and noise seed of the bank's records.
+        fine_step_um: spacing of the clearance grid the estimate is given on, um.
+        prior: what the rig may be off in (:data:`~.prior.PRIOR`).
+        draws, draw_seed: the bank's rig draws (:func:`~.prior.draw_rigs`).
+        kernel: the kernel around each draw, in units of the draws' spread.
+        guard: the largest best-component chi2 at which a record is judged (5 indicators).
     """
 
-    clearances_um: tuple[float, ...] = tuple(float(c) for c in np.arange(0.0, 150.1, 5.0))
-    windows: int = 4
+    clearances_um: tuple[float, ...] = tuple(float(c) for c in np.arange(0.0, 150.1, 10.0))
+    windows: int = 2
     settle_s: float = 0.3
     seed: int = 20240613
-    fine_step_um: float = 0.5
-    nuisances: tuple[Nuisance, ...] = NUISANCES
-    gain_prior: float | None = GAIN_PRIOR
-    width_offsets_mm: tuple[float, ...] = WIDTH_OFFSETS_MM
+    fine_step_um: float = 1.0
+    prior: tuple[Coordinate, ...] = PRIOR
+    draws: int = DRAWS
+    draw_seed: int = DRAW_SEED
+    kernel: float = 0.6
+    guard: float = 15.0
+
+    def __post_init__(self) -> None:
+        if self.windows < 2:
+            raise ValueError(f"windows must be at least 2 (their scatter), got {self.windows}")
+        if self.draws < 2:
+            raise ValueError(f"draws must be at least 2, got {self.draws}")
+
+    def rig_draws(self, structure: Structure) -> np.ndarray:
+        """The bank's draws (M, D) for the stated ``structure``."""
+        return draw_rigs(self.prior, self.draws, self.draw_seed, structure)
+
+    def widths_mm(self, draws: np.ndarray) -> np.ndarray | None:
+        """Each draw's spall width (M,), or None when the width is no coordinate."""
+        names = [c.name for c in self.prior]
+        if "defect_width_mm" not in names:
+            return None
+        c = self.prior[names.index("defect_width_mm")]
+        column = draws[:, names.index("defect_width_mm")]
+        return column * Operating().defect_width_mm if c.relative else column
+
+    def build_signature(self) -> dict:
+        """The :data:`BUILD_SETTINGS` (what a bank is made with), as a dict."""
+        values = asdict(self)
+        return {name: values[name] for name in BUILD_SETTINGS}
+
+    @property
+    def fine_um(self) -> np.ndarray:
+        """The clearance grid of the estimate, um."""
+        c = self.clearances_um
+        return np.round(np.arange(c[0], c[-1] + 1e-9, self.fine_step_um), 9)
 
 
-EXACT_RIG = CalibrationSettings(nuisances=(), gain_prior=0.0, width_offsets_mm=(0.0,))
-"""The settings of a rig taken as exactly the model: no nuisances, the gain known, the stated spall
-width only (the estimator before issue 11). Only for a self-consistency check: on a real rig it
-states a wrong clearance with a tight interval."""
+EXACT_RIG = CalibrationSettings(prior=(), draws=2)
+"""The settings of a rig taken as exactly the model: no prior (every draw the stated rig, the
+stated spall width). Only for a self-consistency check: on a real rig it states a wrong
+clearance with a tight interval."""

@@ -1,125 +1,234 @@
-"""Indicators over clearance x spall width: the :class:`Surface` the estimate searches.
+"""A calibration surface: the banks of a grid of operating points, interpolated between them.
 
-The spall width moves the fault curves far more than the clearance does, so it is a dimension of
-its own: the curves of the calibrated widths, linear in width between them; the cost of a window
-at every (width, clearance), alone or relative to a :class:`~.baseline.Baseline`, and the
-baseline a window of known clearance gives.
+A :class:`Surface` holds a :class:`~.bank.Bank` per (speed node, load node, condition), all of
+the same draws (:mod:`~.prior`), made once by ``bearing-ros calibrate`` (:mod:`~.build`) and read
+by the monitor and ``analyze`` (``--surface``, node parameter ``surface_file``), so that an
+operating point inside the grid is judged at once, without simulating.
+
+**Between nodes** (measured, research issue 22): a point between two load nodes is the mixture of
+both nodes' banks, each node's clearance axis scaled to this load in the dimensionless clearance
+``u = c / delta0(F)`` (``delta0`` the static deflection at zero clearance, ``~ F^(2/3)`` for
+Hertzian point contacts: the scale is ``(F_node / F)^(2/3)``), with shares linear in ``log F``:
+``u`` puts a healthy bearing's threshold between quiet and rattling (``u ~ 2.2-2.6``) at the same
+place at every load, and load nodes a factor 2 apart interpolate to 0.1-0.3 of the rig prior's
+spread. Between speed nodes the clearance is not scaled and the shares are linear in rpm; fault
+curves change steeply with speed (0.6-0.9 prior sd per 50 rpm), so speed nodes are 100 rpm apart.
+
+**The file** (``.npz``, float32): the nodes, the conditions, the clearance nodes, the draws,
+the means (rpm, load, condition, draw, clearance, indicator) and window covariances, and a JSON
+``meta``: what the surface holds (bearing, sample rate, noise, channel, window, rig, indicator
+settings), the settings, :data:`~bearing_ros.physics.version.MODEL_VERSION`, the code's
+:func:`~.key.source_hash`, the library versions and the command that made it. A surface of
+another model version is refused (:meth:`Surface.load`); one whose point does not match (another
+rig, sample rate or noise) covers nothing (:meth:`Surface.covers`).
 """
 
 from __future__ import annotations
 
+import json
 import math
-from typing import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
 
 import numpy as np
 
-from .baseline import WIDTH_SHRINK_MM, Baseline
-from .curve import Curve, chi2_deviance, fisher_weights, indicator_vector, invert
-from .settings import CLEARANCE_INDICATORS
+from ...physics.model import Structure
+from ...physics.version import MODEL_VERSION
+from .bank import Bank, Mixture
+from .key import jsonable
+from .settings import CalibrationSettings, OperatingPoint
 
-WIDTH_STEP_MM = 0.05
-"""Spacing of the width grid the inversion searches (linear between calibrated widths), mm."""
+SURFACE_FORMAT = 1
+VARYING = ("rpm", "load_n", "defect_width_mm")
+"""The fields of an :class:`~.settings.OperatingPoint` a surface spans (the spall width is a
+draw coordinate), all others must match it."""
+LOAD_EXPONENT = 2.0 / 3.0
+"""``delta0 ~ F^(2/3)``: the static deflection of Hertzian point contacts at zero clearance."""
 
 
+INDICATOR_CONFIG = ("segment_s", "centroid_band_hz")
+"""The :class:`~bearing_ros.analysis.diagnostics_config.DiagnosticsConfig` fields the
+indicators depend on (the fault decision's settings do not enter a surface)."""
+
+
+def point_signature(point: OperatingPoint) -> dict[str, Any]:
+    """What a surface must match of an operating point: everything but :data:`VARYING`, of the
+    indicator settings only :data:`INDICATOR_CONFIG`, and of the rig only the fields that differ
+    from the default :class:`~bearing_ros.physics.model.Structure` (a field added later with a
+    default that keeps the model as it was changes nothing; the model version covers the rest)."""
+    out = jsonable(asdict(point))
+    for name in VARYING:
+        out.pop(name)
+    out["config"] = {k: out["config"][k] for k in INDICATOR_CONFIG}
+    default = jsonable(asdict(Structure()))
+    out["structure"] = {k: v for k, v in out["structure"].items() if default.get(k) != v}
+    return out
+
+
+def settings_signature(settings: CalibrationSettings) -> dict[str, Any]:
+    """:meth:`~.settings.CalibrationSettings.build_signature` as JSON values."""
+    return jsonable(settings.build_signature())
+
+
+class SurfaceError(ValueError):
+    """A surface file that cannot be used (one line)."""
+
+
+def brackets(nodes: np.ndarray, value: float, log: bool = False) -> list[tuple[int, float]]:
+    """The nodes around ``value`` and their shares (linear, or linear in log), one node when
+    ``value`` is on it; [] outside."""
+    if not nodes[0] - 1e-9 <= value <= nodes[-1] + 1e-9:
+        return []
+    i = int(np.clip(np.searchsorted(nodes, value, side="right") - 1, 0, max(0, nodes.size - 2)))
+    if nodes.size == 1 or math.isclose(value, nodes[i], rel_tol=1e-9):
+        return [(i, 1.0)]
+    if math.isclose(value, nodes[i + 1], rel_tol=1e-9):
+        return [(i + 1, 1.0)]
+    f = np.log if log else (lambda v: v)
+    a = float((f(value) - f(nodes[i])) / (f(nodes[i + 1]) - f(nodes[i])))
+    return [(i, 1.0 - a), (i + 1, a)]
+
+
+@dataclass
 class Surface:
-    """Indicators over clearance x spall width: the :class:`Curve` of each calibrated width
-    (ascending; one for a healthy bearing), linear in width between them on a
-    :data:`WIDTH_STEP_MM` grid, every width with the nuisance columns of ``jac_from``.
+    """The banks of a grid of operating points (module docstring).
 
     Attributes:
-        widths_mm: the width grid searched, mm (NaN alone for a healthy bearing).
-        fine_um: the clearance grid, um.
-        weights: the indicators' weights of ``jac_from``.
-        gain_known: whether the gain has a prior (:attr:`Curve.gain_known`).
-        condition: the curves' condition.
-        nuisances: the names of the nuisance columns (:attr:`Curve.nuisances`).
+        rpm, load_n: the speed and load nodes (ascending).
+        conditions: the conditions held.
+        clearances_um: the clearance nodes, um.
+        mu: means (R, L, Q, M, C, k); sw: window covariances (R, L, Q, C, k, k).
+        n_bank: windows per record.
+        draws: the draws (M, D).
+        meta: the JSON description (module docstring).
     """
 
-    def __init__(self, widths_mm: Sequence[float], curves: Sequence[Curve],
-                 jac_from: Curve) -> None:
-        w = np.asarray(widths_mm, dtype=float)
-        if len(curves) == 1:
-            grid, lo, t = w, np.zeros(1, dtype=int), np.zeros(1)
-        else:
-            grid = np.round(np.arange(w[0], w[-1] + 1e-9, WIDTH_STEP_MM), 9)
-            lo = np.clip(np.searchsorted(w, grid, side="right") - 1, 0, w.size - 2)
-            t = (grid - w[lo]) / (w[lo + 1] - w[lo])
-        mean = np.stack([c.fine_mean for c in curves])
-        std = np.stack([c.fine_std for c in curves])
-        corr = np.stack([np.broadcast_to(c.corr, (c.fine_um.size, *c.corr.shape))
-                         for c in curves])
-        hi = np.minimum(lo + 1, w.size - 1)
+    rpm: np.ndarray
+    load_n: np.ndarray
+    conditions: tuple[str, ...]
+    clearances_um: np.ndarray
+    mu: np.ndarray
+    sw: np.ndarray
+    n_bank: int
+    draws: np.ndarray
+    meta: dict[str, Any]
+    _banks: dict[tuple[int, int, int], Bank] = field(default_factory=dict, repr=False)
 
-        def between(a: np.ndarray) -> np.ndarray:
-            return (1 - t)[(...,) + (None,) * (a.ndim - 1)] * a[lo] \
-                + t[(...,) + (None,) * (a.ndim - 1)] * a[hi]
+    @classmethod
+    def from_banks(cls, rpm: Sequence[float], load_n: Sequence[float],
+                   conditions: Sequence[str], banks: dict[tuple[int, int, int], Bank],
+                   draws: np.ndarray, meta: dict[str, Any]) -> "Surface":
+        """From a bank per (rpm index, load index, condition index), every one present."""
+        first = next(iter(banks.values()))
+        shape = (len(rpm), len(load_n), len(conditions))
+        mu = np.empty(shape + first.mu.shape, dtype=np.float32)
+        sw = np.empty(shape + first.sw.shape, dtype=np.float32)
+        for (i, j, q), bank in banks.items():
+            mu[i, j, q], sw[i, j, q] = bank.mu, bank.sw
+        return cls(np.asarray(rpm, float), np.asarray(load_n, float), tuple(conditions),
+                   first.clearances_um, mu, sw, first.n_bank, np.asarray(draws, float), meta)
 
-        self.widths_mm = grid
-        self.fine_um = jac_from.fine_um
-        self.weights = jac_from.weights
-        self.mean = between(mean)
-        s = between(std)
-        self._scatter = s[..., :, None] * between(corr) * s[..., None, :]
-        self._jac = jac_from.fine_jac
-        self.gain_known = jac_from.gain_known
-        self.condition = jac_from.condition
-        self.nuisances = jac_from.nuisances
-        cov = self._scatter + np.einsum("nkp,njp->nkj", self._jac, self._jac)[None]
-        cov[..., 0, 0] += jac_from.gain_sigma ** 2 if self.gain_known else 0.0
-        self._inv, self._logdet = invert(cov)
-        self._given: tuple[Baseline, tuple, tuple, dict[str, float]] | None = None
+    def save(self, path: str | Path) -> None:
+        """As ``.npz`` (compressed), atomically."""
+        from ...io.files import replacing
 
-    def cost(self, features: Mapping[str, float], gain_free: bool = False,
-             baseline: Baseline | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """chi2 and deviance (widths, clearances), as :meth:`Curve.cost`. ``baseline``
-        (:meth:`baseline`): relative to it, ``log(rms)`` included: the mean moved by the
-        baseline's offset, the covariance the window's scatter plus the offset's plus the
-        nuisances' effect on the change from the baseline's clearance (``J(c) - J(c_b)``, at
-        their priors); widths more than :data:`WIDTH_SHRINK_MM` below the baseline's are out."""
-        r = indicator_vector(features) - self.mean
-        if baseline is None:
-            return chi2_deviance(r, self._inv, self._logdet, gain_free)
-        _, inverses, logdets, _ = self._relative_to(baseline)
-        chi2, deviance = chi2_deviance(r - baseline.offset, inverses, logdets, gain_free)
-        if math.isfinite(baseline.width_mm):
-            out = (self.widths_mm < baseline.width_mm - WIDTH_SHRINK_MM - 1e-9)[:, None]
-            chi2, deviance = np.where(out, np.inf, chi2), np.where(out, np.inf, deviance)
-        return chi2, deviance
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with replacing(path) as handle:
+            np.savez_compressed(handle, rpm=self.rpm, load_n=self.load_n,
+                                conditions=np.array(self.conditions),
+                                clearances_um=self.clearances_um, mu=self.mu, sw=self.sw,
+                                n_bank=self.n_bank, draws=self.draws,
+                                meta=json.dumps(self.meta, sort_keys=True))
 
-    def _relative_to(self, baseline: Baseline) -> tuple[Baseline, tuple, tuple,
-                                                         dict[str, float]]:
-        """The inverses, log-determinants and weights of the covariance given ``baseline``
-        (the last baseline's are kept)."""
-        if self._given is None or self._given[0] is not baseline:
-            d = self._jac - baseline.columns(self.nuisances)[None]
-            cov = self._scatter + baseline.scatter + np.einsum("nkp,njp->nkj", d, d)[None]
-            slope = np.gradient(self.mean, self.fine_um, axis=1)
-            self._given = (baseline, *invert(cov), fisher_weights(slope, cov, False))
-        return self._given
-
-    def weights_given(self, baseline: Baseline | None) -> dict[str, float]:
-        """:attr:`weights`, or the indicators' weights relative to ``baseline``."""
-        return self.weights if baseline is None else self._relative_to(baseline)[3]
-
-    def baseline(self, features: Mapping[str, float], clearance_um: float,
-                 clearance_sd_um: float = 0.0) -> Baseline:
-        """A baseline from a window of known clearance: its indicators ``features`` at
-        ``clearance_um`` (uncertain by ``clearance_sd_um``, e.g. the spread of an ISO class);
-        the spall width is the one whose curve explains it best (gain-free).
+    @classmethod
+    def load(cls, path: str | Path) -> "Surface":
+        """Read a surface written by :meth:`save`.
 
         Raises:
-            ValueError: for a clearance outside the calibrated range.
+            SurfaceError: for a file that is missing, damaged, of another format or of another
+                model version (one line naming the file).
         """
-        c = self.fine_um
-        if not c[0] - 1e-9 <= clearance_um <= c[-1] + 1e-9:
-            raise ValueError(f"baseline clearance {clearance_um:g} um outside the calibrated "
-                             f"range {c[0]:g}-{c[-1]:g} um")
-        i = int(np.argmin(np.abs(c - clearance_um)))
-        chi2, deviance = self.cost(features, gain_free=True)
-        j = int(np.argmin(deviance[:, i]))
-        slope = np.gradient(self.mean[j], c, axis=0)[i]
-        scatter = self._scatter[j, i] + np.outer(slope, slope) * clearance_sd_um ** 2
-        return Baseline(indicator_vector(features) - self.mean[j, i], scatter, self._jac[i],
-                        self.nuisances, self.condition, float(clearance_um),
-                        float(clearance_sd_um), float(self.widths_mm[j]),
-                        float(chi2[j, i]) / (len(CLEARANCE_INDICATORS) - 1))
+        try:
+            with np.load(Path(path)) as z:
+                meta = json.loads(str(z["meta"]))
+                out = cls(z["rpm"].astype(float), z["load_n"].astype(float),
+                          tuple(str(c) for c in z["conditions"]), z["clearances_um"].astype(float),
+                          z["mu"], z["sw"], int(z["n_bank"]), z["draws"].astype(float), meta)
+        except (OSError, ValueError, KeyError) as exc:
+            raise SurfaceError(f"{path}: not a calibration surface ({type(exc).__name__}: "
+                               f"{exc})") from None
+        if meta.get("format") != SURFACE_FORMAT:
+            raise SurfaceError(f"{path}: surface format {meta.get('format')}, this version "
+                               f"reads {SURFACE_FORMAT}")
+        if meta.get("model_version") != MODEL_VERSION:
+            raise SurfaceError(f"{path}: made with model version {meta.get('model_version')}, "
+                               f"this code is model version {MODEL_VERSION}: rebuild it "
+                               "(bearing-ros calibrate, see docs/monitor.md)")
+        return out
+
+    def covers(self, point: OperatingPoint, settings: CalibrationSettings) -> bool:
+        """Whether this surface judges ``point`` under ``settings``: the same bearing, rig,
+        sample rate, noise, channel, window and indicator settings, the same settings, and the
+        speed and load inside the grid."""
+        return (self.meta.get("point") == point_signature(point)
+                and self.meta.get("settings") == settings_signature(settings)
+                and bool(brackets(self.rpm, point.rpm))
+                and bool(brackets(self.load_n, point.load_n, log=True)))
+
+    def bank(self, i: int, j: int, q: int) -> Bank:
+        """The bank of speed node ``i``, load node ``j``, condition ``q``."""
+        key = (i, j, q)
+        if key not in self._banks:
+            self._banks[key] = Bank(self.conditions[q], self.clearances_um,
+                                    self.mu[i, j, q].astype(float),
+                                    self.sw[i, j, q].astype(float), self.n_bank)
+        return self._banks[key]
+
+    def parts(self, point: OperatingPoint, condition: str) -> list[tuple[Bank, float, float]]:
+        """The (bank, share, clearance scale) of the nodes around ``point`` (module docstring).
+
+        Raises:
+            KeyError: for a condition the surface does not hold.
+        """
+        if condition not in self.conditions:
+            raise KeyError(f"the surface holds no {condition} condition")
+        q = self.conditions.index(condition)
+        out = []
+        for i, a in brackets(self.rpm, point.rpm):
+            for j, b in brackets(self.load_n, point.load_n, log=True):
+                scale = (self.load_n[j] / point.load_n) ** LOAD_EXPONENT
+                out.append((self.bank(i, j, q), a * b, float(scale)))
+        return out
+
+    def mixture(self, point: OperatingPoint, condition: str, settings: CalibrationSettings,
+                n_windows: int, gain_free: bool = False) -> Mixture:
+        """The :class:`~.bank.Mixture` of ``point`` (inside the grid: :meth:`covers`)."""
+        return Mixture(self.parts(point, condition), settings.fine_um, n_windows,
+                       settings.kernel, settings.guard, settings.widths_mm(self.draws),
+                       gain_free)
+
+    def describe(self) -> str:
+        """One line: the grid and what it was made for."""
+        p = self.meta.get("point", {})
+        return (f"{self.rpm[0]:g}-{self.rpm[-1]:g} rpm ({self.rpm.size} nodes) x "
+                f"{self.load_n[0]:g}-{self.load_n[-1]:g} N ({self.load_n.size}) x "
+                f"{', '.join(self.conditions)}, {self.draws.shape[0]} draws, "
+                f"{p.get('fs_hz', '?')} Hz, noise {p.get('noise_rms', '?')} m/s^2, model "
+                f"version {self.meta.get('model_version')}")
+
+
+def named_surface(text: str) -> Surface | None | str:
+    """The surface a ``--surface`` option or ``surface_file`` parameter names: ``""`` the
+    shipped one (``"shipped"``, which :class:`~.calibrator.Calibrator` reads), ``none`` none,
+    else the file (``~`` expanded).
+
+    Raises:
+        SurfaceError: for a file that cannot be used (one line).
+    """
+    if text == "":
+        return "shipped"
+    if text.lower() == "none":
+        return None
+    return Surface.load(Path(text).expanduser())
