@@ -1,15 +1,15 @@
-"""Shared helpers of the monitor tests: one small calibration and cached simulated records.
+"""Shared helpers of the monitor tests: the calibrations and cached simulated records.
 
-The curves of the default settings take minutes to simulate; these tests use a coarser grid
-(10 um steps, three windows per clearance), made once per test session and kept in memory only
-(nothing is written to the user's cache).
+Records at the shipped surface's sensor (25.6 kHz, noise 1 m/s^2, the paper's rig) and inside
+its speed x load range are judged from the surface (:func:`small_calibrator`: no simulation);
+a point outside it (another bearing, rate or rig) gets a coarse bank on demand
+(:func:`coarse_calibrator`: 8 draws, 20 um nodes, in memory only, nothing written to the user's
+cache).
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
-
 import numpy as np
 
 from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator
@@ -17,26 +17,22 @@ from bearing_ros.physics.model import Operating, make_model
 
 FS = 25600.0
 RPM, LOAD_N = Operating.rpm, Operating.load_n
-NOISE_RMS = 0.5
-SETTINGS = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 121, 10)),
-                               windows=3, seed=4242,
-                               width_offsets_mm=(-0.4, -0.2, -0.1, 0.0, 0.1, 0.2, 0.4))
+NOISE_RMS = 1.0
+"""The shipped surface's sensor noise, m/s^2."""
+COARSE = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 141, 20)), draws=8)
+"""A coarse bank for points outside the surface: 8 draws x 8 clearances (about 1/8 of the
+default's cost): for a test that asks for the fault call or whether any clearance fits."""
 
 
 @functools.lru_cache(maxsize=1)
 def small_calibrator() -> Calibrator:
-    return Calibrator(SETTINGS)
-
-
-STATED_WIDTH = replace(SETTINGS, width_offsets_mm=(0.0,))
-"""The small grid with the stated spall width only: for a test that calibrates an operating point
-no other test uses and asks only for the fault call or whether any clearance fits (every width
-searched is a curve more to simulate: 7 s of CPU of the 20 s such a point costs)."""
+    """The shipped surface (a point outside it would be simulated with the default settings)."""
+    return Calibrator()
 
 
 @functools.lru_cache(maxsize=1)
-def stated_width_calibrator() -> Calibrator:
-    return Calibrator(STATED_WIDTH)
+def coarse_calibrator() -> Calibrator:
+    return Calibrator(COARSE, surface=None)
 
 
 @functools.lru_cache(maxsize=None)

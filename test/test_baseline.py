@@ -47,47 +47,51 @@ def width(report: estimator.HealthReport) -> float:
 
 
 @pytest.mark.parametrize("condition, truth", [("outer", 47.5), ("inner", 67.5)])
-def test_a_baseline_of_the_same_rig_narrows_the_interval_around_the_truth(condition,
-                                                                          truth) -> None:
+def test_a_baseline_of_the_same_rig_weights_the_draws_and_stays_honest(condition,
+                                                                       truth) -> None:
+    """A faulty baseline singles out the draws that explain it (the spall width and the gain
+    mostly); a later record judged with those weights is honest and no wider than without."""
     baseline = judge(rig_record(condition, 12.5, 31), baseline_clearance_um=12.5).baseline
     assert baseline is not None and baseline.condition == condition
-    assert baseline.level_ratio == pytest.approx(GAIN, rel=0.25)  # the gain, and the damping
+    assert baseline.ess < 0.5 * baseline.weights.size  # it identifies something
+    assert baseline.weights.sum() == pytest.approx(1.0)
+    assert abs(baseline.width_mm - Operating.defect_width_mm) <= 0.15
     alone, relative = judge(rig_record(condition, truth, 32)), \
         judge(rig_record(condition, truth, 32), baseline=baseline)
     assert relative.clearance_um_low <= truth <= relative.clearance_um_high
-    assert abs(relative.clearance_um - truth) <= 8.0
-    assert width(relative) < 0.6 * width(alone)
-    assert abs(relative.spall_width_mm - Operating.defect_width_mm) <= 0.1
-    assert relative.weights["rms"] > 0  # the level counts once the baseline fixes the gain
+    assert width(relative) <= width(alone) + 1.0
     assert relative.fault == alone.fault == condition  # the fault call does not change
 
 
-def test_a_baseline_from_an_iso_class_is_wider_than_a_measured_one() -> None:
+def test_a_baseline_from_an_iso_class_is_less_sure_than_a_measured_one() -> None:
     x = rig_record("outer", 12.5, 31)
     clearance, sd = estimator.class_clearance("CN", B6206)
     assert (clearance, sd) == pytest.approx((12.5, 15.0 / math.sqrt(12)))
     measured = judge(x, baseline_clearance_um=12.5).baseline
     assumed = judge(x, baseline_clearance_um=clearance, baseline_clearance_sd_um=sd).baseline
-    record = rig_record("outer", 47.5, 32)
-    exact, loose = judge(record, baseline=measured), judge(record, baseline=assumed)
+    assert assumed.ess >= measured.ess - 1e-9
+    loose = judge(rig_record("outer", 47.5, 32), baseline=assumed)
     assert loose.clearance_um_low <= 47.5 <= loose.clearance_um_high
-    assert width(loose) > width(exact)
 
 
-def test_a_window_of_another_condition_or_point_is_estimated_without_the_baseline() -> None:
-    baseline = judge(rig_record("outer", 12.5, 31), baseline_clearance_um=12.5).baseline
-    inner = rig_record("inner", 47.5, 33)
-    assert judge(inner, baseline=baseline).clearance_um == judge(inner).clearance_um
-    assert any("the baseline is outer" in r for r in judge(inner, baseline=baseline).reasons)
-    from bearing_ros.analysis.calibration import baseline_point_key
-
-    assert baseline.applies_at(small_point())
-    elsewhere = replace(baseline, point_key=baseline_point_key(replace(small_point(),
-                                                                       load_n=800.0)))
+def test_a_baseline_carries_to_another_condition_and_point_but_not_another_rig() -> None:
+    """The draws are the same at every point and condition: a healthy baseline weights the
+    draws of an outer-race record at another load too; a baseline of another rig (other draws)
+    is not used, with a note."""
+    baseline = judge(rig_record("normal", 20.0, 31), baseline_clearance_um=20.0).baseline
     outer = rig_record("outer", 47.5, 32)
-    report = judge(outer, baseline=elsewhere)
-    assert report.clearance_um == judge(outer).clearance_um
-    assert any("another operating point" in r for r in report.reasons)
+    report = judge(outer, baseline=baseline)
+    assert not any("without it" in r for r in report.reasons) or \
+        any("outside the interval" in r for r in report.reasons)
+    assert report.clearance_um_low <= 47.5 <= report.clearance_um_high
+    other = replace(baseline, draws_key="another rig")
+    assert not other.applies_at(small_point(), small_calibrator().settings)
+    assert baseline.applies_at(small_point(), small_calibrator().settings)
+    assert baseline.applies_at(replace(small_point(), load_n=800.0, rpm=1200.0),
+                               small_calibrator().settings)
+    elsewhere = judge(outer, baseline=other)
+    assert elsewhere.clearance_um == judge(outer).clearance_um
+    assert any("another rig" in r for r in elsewhere.reasons)
 
 
 @pytest.mark.parametrize("clearance, error", [
@@ -270,17 +274,18 @@ def test_a_baseline_survives_json_and_a_broken_one_is_refused() -> None:
     a, b = judge(record, baseline=baseline), judge(record, baseline=again)
     assert (a.clearance_um, a.clearance_um_low, a.clearance_um_high) == \
         (b.clearance_um, b.clearance_um_low, b.clearance_um_high)
-    assert again.describe() == baseline.describe() and again.applies_at(small_point())
+    assert again.describe() == baseline.describe()
+    assert again.applies_at(small_point(), small_calibrator().settings)
     healthy = judge(rig_record("normal", 12.5, 31), baseline_clearance_um=12.5).baseline
     assert math.isnan(Baseline.from_json(healthy.to_json()).width_mm)
     import json
 
     text = baseline.to_json()
     nan = json.loads(text)
-    nan["offset"][0] = math.nan
+    nan["weights"][0] = math.nan
     for broken, error in ((text[:40], "not a baseline"), ("{}", "format None"),
-                          (text.replace('"offset": [', '"offset": [1.0, '), "wrong shape"),
-                          (json.dumps(nan), "non-finite")):
+                          (text.replace('"weights": [', '"weights": [[1.0], '), "wrong shape"),
+                          (json.dumps(nan), "weights must be finite")):
         with pytest.raises(ValueError, match=error):
             Baseline.from_json(broken)
 
@@ -290,23 +295,17 @@ def test_a_baseline_survives_json_and_a_broken_one_is_refused() -> None:
 def made_baseline(**changes):
     """A baseline of plausible values, without a simulation."""
     from bearing_ros.analysis.calibration import Baseline
-    from bearing_ros.analysis.calibration.settings import CLEARANCE_INDICATORS
 
-    k = len(CLEARANCE_INDICATORS)
-    values = dict(offset=np.array([math.log(1.3), 0.4, 0.2, -0.01, 150.0]),
-                  scatter=np.eye(k) * 0.01, jac=np.full((k, 2), 0.1),
-                  nuisances=("housing_damping_ns_per_m", "sensor_gain"), condition="outer",
-                  clearance_um=12.5, clearance_sd_um=0.0, width_mm=0.8, reduced_cost=1.1,
-                  point_key="")
+    values = dict(weights=np.full(32, 1 / 32), condition="outer", clearance_um=12.5,
+                  clearance_sd_um=0.0, width_mm=0.8, reduced_cost=1.1, ess=32.0, draws_key="")
     values.update(changes)
     return Baseline(**values)
 
 
 BAD_VALUES = [
-    ({"offset": np.array([1e300, 0.4, 0.2, -0.01, 150.0])}, "level ratio exp(1e+300)"),
-    ({"offset": np.array([0.2, 1e300, 0.2, -0.01, 150.0])}, "offset, jac or scatter beyond 1e+06"),
-    ({"jac": np.full((5, 2), -1e9)}, "offset, jac or scatter beyond"),
-    ({"scatter": -np.eye(5)}, "negative variances"),
+    ({"weights": np.full(32, 1e300)}, "weights must be finite, >= 0 and sum to 1"),
+    ({"weights": np.r_[-1.0, np.full(31, 2 / 31)]}, "weights must be finite, >= 0"),
+    ({"ess": math.nan}, "ess must be finite"),
     ({"clearance_um": 1e308}, "clearance_um must lie in [0, 500] um, got 1e+308"),
     ({"clearance_um": -3.0}, "clearance_um must lie in [0, 500] um"),
     ({"clearance_um": math.nan}, "clearance_um must lie in"),

@@ -53,7 +53,7 @@ def test_a_module_the_model_comes_to_import_changes_the_hash(sources) -> None:
 
 def test_a_changed_file_changes_the_hash(sources) -> None:
     before = unhashed(sources)
-    path = sources / "analysis" / "calibration" / "curve.py"
+    path = sources / "analysis" / "calibration" / "bank.py"
     path.write_text(path.read_text() + "\n")
     assert unhashed(sources) != before
 
@@ -135,7 +135,7 @@ def test_the_key_holds_every_module_the_package_imports() -> None:
     assert needed - hashed == set()
 
 
-def test_the_package_imports_without_a_cycle_and_the_store_only_the_curve() -> None:
+def test_the_package_imports_without_a_cycle_and_the_store_only_the_bank() -> None:
     edges = graph()
     state: dict[str, int] = {}  # 1: on the path, 2: done
 
@@ -151,22 +151,21 @@ def test_the_package_imports_without_a_cycle_and_the_store_only_the_curve() -> N
         if name not in state:
             visit(name, ())
     prefix = "bearing_ros.analysis.calibration."
-    assert {n for n in edges[prefix + "store"] if n.startswith(prefix)} == {prefix + "curve"}
+    assert {n for n in edges[prefix + "store"] if n.startswith(prefix)} == {prefix + "bank"}
 
 
 def test_the_disk_cache_never_writes_through_a_link(tmp_path) -> None:
-    """A link planted at a curve's name or its lock's (issue 25): the curve replaces the link,
+    """A link planted at a bank's name or its lock's (issue 25): the bank replaces the link,
     the lock is not taken through it, neither target is touched."""
     import numpy as np
 
-    from bearing_ros.analysis.calibration.curve import Curve
+    from bearing_ros.analysis.calibration.bank import Bank
     from bearing_ros.analysis.calibration.settings import CLEARANCE_INDICATORS
     from bearing_ros.analysis.calibration.store import DiskStore
 
-    k, fine = len(CLEARANCE_INDICATORS), np.linspace(0.0, 40.0, 5)
-    curve = Curve("normal", np.array([0.0, 20.0, 40.0]), np.ones((3, k)), np.ones((3, k)),
-                  np.eye(k), fine, np.outer(1.0 + fine, np.ones(k)), np.ones((5, k)),
-                  np.zeros((5, k, 0)))
+    k = len(CLEARANCE_INDICATORS)
+    curve = Bank.from_windows("normal", [0.0, 20.0, 40.0],
+                              np.random.default_rng(1).normal(size=(2, 3, 2, k)))
     store = DiskStore(tmp_path / "cache")
     victim, lock_victim = tmp_path / "victim.npz", tmp_path / "lock-victim"
     victim.write_text("a user's file")
@@ -177,4 +176,4 @@ def test_the_disk_cache_never_writes_through_a_link(tmp_path) -> None:
         store.put("k", curve)
     assert victim.read_text() == "a user's file" and not lock_victim.exists()
     assert not store.path("k").is_symlink()
-    assert Curve.load(store.path("k")).condition == "normal"
+    assert Bank.load(store.path("k")).condition == "normal"

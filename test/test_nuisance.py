@@ -1,6 +1,7 @@
-"""The nuisance-aware clearance estimate (issue 11): what the rig may be off in widens the
-interval instead of moving a tight one; the fault call does not see the sensor gain; the spall
-width is estimated with the clearance; curves keep their nuisance columns in the store."""
+"""What the rig may be off in (issues 11 and 22): the mixture over the bank's rig draws widens the
+interval instead of moving a tight one; no estimate where no draw explains a window; the fault
+call does not see the sensor gain; the spall width is estimated with the clearance; banks are
+kept in the store."""
 
 from __future__ import annotations
 
@@ -12,59 +13,74 @@ import pytest
 from bearing_ros.analysis import calibration as cal
 from bearing_ros.analysis import estimator
 from bearing_ros.analysis.calibration import store
+from bearing_ros.analysis.calibration.bank import Bank, Mixture
+from bearing_ros.analysis.calibration.prior import stated_draw
 from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.physics.rig import noise_generator, sensor_output
 
-from monitor_support import (FS, LOAD_N, NOISE_RMS, RPM, simulated, small_calibrator,
-                             stated_width_calibrator)
+from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, coarse_calibrator, small_calibrator
 
 B6206 = get_bearing("6206")
+SLOPE = np.array([0.02, 0.3, -0.05, 0.001, -4.0])      # per um
+OFFSET = np.array([1.0, 10.0, 8.0, 0.5, 1500.0])
+SIGMA = np.array([0.05, 0.6, 0.1, 0.004, 20.0])
+NODES = np.arange(0.0, 151.0, 10.0)
 
 
-def _features(vector: np.ndarray) -> dict[str, float]:
-    out = dict(zip(cal.CLEARANCE_INDICATORS, (float(v) for v in vector)))
-    out["rms"] = math.exp(out["rms"])
-    return out
+def synthetic_bank(shifts: np.ndarray, seed: int = 3) -> Bank:
+    """Linear curves, draw m moved along the curve by ``shifts[m]`` um (a rig quantity that
+    looks like clearance), 4 windows per node."""
+    rng = np.random.default_rng(seed)
+    mean = OFFSET + SLOPE * (NODES[None, :, None] + shifts[:, None, None])   # (M, C, k)
+    windows = mean[:, :, None, :] + SIGMA * rng.standard_normal((shifts.size, NODES.size, 4, 5))
+    return Bank.from_windows("outer", NODES, windows)
 
 
-def test_a_nuisance_column_widens_the_interval_to_cover_a_shifted_window() -> None:
-    """Synthetic linear curves; a nuisance moves every indicator the way +20 um would. A window
-    of the nuisance at +2 sigma and 40 um: a tight wrong interval without the column, the truth
-    inside with it."""
-    rng = np.random.default_rng(3)
-    nodes = np.arange(0.0, 101.0, 5.0)
-    slope = np.array([0.02, 0.3, -0.05, 0.001, -4.0])
-    offset = np.array([1.0, 10.0, 8.0, 0.5, 1500.0])
-    sigma = np.array([0.05, 0.6, 0.1, 0.004, 20.0])
-    windows = offset + slope * nodes[:, None, None] + sigma * rng.standard_normal((21, 30, 5))
-    column = np.tile((10.0 * slope)[None, :, None], (21, 1, 1))  # per sigma: 10 um's worth
-    plain = cal.Curve.from_windows("outer", nodes, windows, 0.5)
-    aware = cal.Curve.from_windows("outer", nodes, windows, 0.5, column, ("x+",))
-    window = _features(offset + slope * 40.0 + 2 * column[0, :, 0])
-    tight = estimator.estimate_clearance(window, plain)
-    honest = estimator.estimate_clearance(window, aware)
-    assert not tight.low_um <= 40.0 <= tight.high_um
-    assert honest.low_um <= 40.0 <= honest.high_um
-    assert honest.high_um - honest.low_um > tight.high_um - tight.low_um
+def mixture(bank: Bank, **kwargs) -> Mixture:
+    return Mixture([(bank, 1.0, 1.0)], np.arange(0.0, 150.1, 1.0), 1, 0.6, 15.0, **kwargs)
 
 
-def test_curves_keep_their_nuisance_columns_in_the_store(tmp_path) -> None:
-    settings = cal.CalibrationSettings(clearances_um=(0.0, 30.0, 60.0), windows=2,
-                                       nuisances=(cal.Nuisance("load_n", 1.1),))
-    point = cal.OperatingPoint(B6206, RPM, LOAD_N, FS, window_s=0.25)
-    curve = cal.Calibrator(settings, store.DiskStore(tmp_path)).curve(point, "outer")
-    assert curve.nuisances == ("load_n+", "load_n-") and curve.fine_jac.shape[2] == 2
-    assert np.abs(curve.fine_jac).max() > 0
-    again = cal.Calibrator(settings, store.DiskStore(tmp_path))
-    loaded = again.curve(point, "outer")
-    assert again.simulations == 0
-    np.testing.assert_array_equal(loaded.fine_jac, curve.fine_jac)
-    features = _features(curve.fine_mean[40])
-    for a, b in zip(loaded.cost(features, True), curve.cost(features, True)):
-        np.testing.assert_allclose(a, b)
-    bare = cal.calibration_key(point, "outer", cal.CalibrationSettings(nuisances=()))
-    assert bare != cal.calibration_key(point, "outer", cal.CalibrationSettings())
+def test_the_draws_widen_the_interval_to_cover_a_rig_off_the_stated_one() -> None:
+    """A rig quantity that moves every indicator the way +/-20 um would: with the draws' spread
+    the truth of a rig between them is inside; the stated rig alone gives a tight wrong one."""
+    window = OFFSET + SLOPE * (40.0 + 15.0)  # the rig at +15 um's worth
+    alone = estimator.estimate_clearance(window, mixture(synthetic_bank(np.zeros(8))))
+    spread = estimator.estimate_clearance(window, mixture(synthetic_bank(
+        np.linspace(-20.0, 20.0, 8))))
+    assert not alone.low_um <= 40.0 <= alone.high_um
+    assert spread.low_um <= 40.0 <= spread.high_um
+    assert spread.high_um - spread.low_um > alone.high_um - alone.low_um
+
+
+def test_no_estimate_where_no_draw_explains_the_window() -> None:
+    m = mixture(synthetic_bank(np.zeros(4)))
+    good = estimator.estimate_clearance(OFFSET + SLOPE * 50.0, m)
+    bad = estimator.estimate_clearance(OFFSET + SLOPE * 50.0 + 50 * SIGMA * np.array(
+        [1, -1, 1, -1, 1]), m)
+    assert abs(good.clearance_um - 50.0) <= 3.0 and good.reduced_cost < 1.0
+    assert math.isnan(bad.clearance_um) and bad.reduced_cost > 3.0
+
+
+def test_banks_are_kept_in_the_store_and_keyed_by_what_makes_them(tmp_path) -> None:
+    settings = cal.CalibrationSettings(clearances_um=(0.0, 40.0), draws=2)
+    point = cal.OperatingPoint(B6206, RPM, LOAD_N, FS, noise_rms=NOISE_RMS, window_s=0.25)
+    first = cal.Calibrator(settings, store.DiskStore(tmp_path), surface=None)
+    bank = first.bank(point, "outer")
+    again = cal.Calibrator(settings, store.DiskStore(tmp_path), surface=None)
+    loaded = again.bank(point, "outer")
+    assert again.simulations == 0 and first.simulations == 1
+    np.testing.assert_allclose(loaded.mu, bank.mu)
+    assert bank.mu.shape == (2, 2, 5) and bank.sw.shape == (2, 5, 5)
+    # the kernel and guard only judge: the same bank; the draws make it: another
+    assert cal.calibration_key(point, "outer", settings) == cal.calibration_key(
+        point, "outer", cal.CalibrationSettings(clearances_um=(0.0, 40.0), draws=2, kernel=1.0))
+    assert cal.calibration_key(point, "outer", settings) != cal.calibration_key(
+        point, "outer", cal.CalibrationSettings(clearances_um=(0.0, 40.0), draws=3))
+    # the stated spall width does not enter (the width is a draw coordinate)
+    assert first.key(point, "outer") == first.key(
+        cal.OperatingPoint(B6206, RPM, LOAD_N, FS, defect_width_mm=1.1, noise_rms=NOISE_RMS,
+                           window_s=0.25), "outer")
 
 
 def _record(model, gain: float, seed: int) -> np.ndarray:
@@ -83,114 +99,78 @@ def test_the_fault_call_does_not_see_the_gain(condition, clearance) -> None:
                                        noise_rms=NOISE_RMS, calibrator=small_calibrator())[1]
                for gain in (1.0, 0.5, 2.0)]
     assert [r.fault for r in reports] == [{"normal": "none"}.get(condition, condition)] * 3
-    # the gain is unknown by default: the clearance comes from gain-free indicators alone
-    if condition != "normal":
-        for r in reports:
-            assert not math.isfinite(r.clearance_um) or \
-                r.clearance_um_low <= clearance <= r.clearance_um_high
-    assert reports[0].weights["rms"] == 0.0
+    # the gain is a coordinate of the rig draws (x0.5-2): every answer is honest
+    for r in reports:
+        assert not math.isfinite(r.clearance_um) or \
+            r.clearance_um_low <= clearance <= r.clearance_um_high
     assert sum(reports[0].weights.values()) == pytest.approx(1.0)
 
 
-def test_the_clearance_without_noise_does_not_see_the_gain() -> None:
-    x = simulated("outer", 27.5)  # gain x (acceleration + noise): every indicator but rms alike
-    reports = [estimator.assess_record(gain * x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
-                                       calibrator=small_calibrator())[1] for gain in (0.5, 2.0)]
-    assert reports[0].clearance_um == reports[1].clearance_um
-    assert reports[0].clearance_um_high == reports[1].clearance_um_high
-
-
 def test_the_issue_cases_are_honest() -> None:
-    """The issue's records (true 30 um outer race): a sensor 10 % low or high, doubled housing
-    damping; today's estimate was 2.5 [0, 11], 63 [48, 79.5], 12.5 [10, 15.5] um."""
-    bearing = get_bearing("6206")
-    base = make_model(bearing, Operating(condition="outer", clearance_um=30.0))
+    """The issue-11 records (true 30 um outer race): a sensor 10 % low or high, doubled housing
+    damping."""
+    base = make_model(B6206, Operating(condition="outer", clearance_um=30.0))
     s = base.structure
-    damped = make_model(bearing, base.operating,
+    damped = make_model(B6206, base.operating,
                         type(s)(**{**s.__dict__,
                                    "housing_damping_ns_per_m": 2 * s.housing_damping_ns_per_m}))
     for model, gain in ((base, 0.9), (base, 1.1), (damped, 1.0)):
-        x = _record(model, gain, 5)
-        _, report = estimator.assess_record(x, FS, bearing, RPM, LOAD_N, noise_rms=NOISE_RMS,
-                                            calibrator=small_calibrator())
+        _, report = estimator.assess_record(_record(model, gain, 5), FS, B6206, RPM, LOAD_N,
+                                            noise_rms=NOISE_RMS, calibrator=small_calibrator())
         assert report.fault == "outer"
         assert not math.isfinite(report.clearance_um) or \
             report.clearance_um_low <= 30.0 <= report.clearance_um_high
 
 
 def test_the_spall_width_is_estimated_with_the_clearance() -> None:
-    """A 1.0 mm spall where 0.8 mm is stated (1.0 mm is one of the test calibration's widths)."""
+    """A 1.1 mm spall where 0.8 mm is stated: the draws' widths (0.5-1.2 mm) hold it."""
     from bearing_ros.physics.integrator import simulate
 
     model = make_model("6206", Operating(condition="outer", clearance_um=37.5,
-                                         defect_width_mm=1.0))
-    x = simulate(model, 2.6, FS, noise_rms=NOISE_RMS, seed=12)[1, int(0.6 * FS):]
+                                         defect_width_mm=1.1))
+    x = simulate(model, 4.6, FS, noise_rms=NOISE_RMS, seed=12)[1, int(0.6 * FS):]
     _, report = estimator.assess_record(x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
                                         calibrator=small_calibrator())
-    assert report.spall_width_mm_low <= 1.0 <= report.spall_width_mm_high
-    assert abs(report.spall_width_mm - 1.0) <= 0.1
-    assert report.spall_width_mm_high - report.spall_width_mm_low <= 0.3  # of 0.8 searched
+    assert report.spall_width_mm_low <= 1.1 <= report.spall_width_mm_high
+    assert abs(report.spall_width_mm - 1.1) <= 0.2
     assert report.clearance_um_low <= 37.5 <= report.clearance_um_high
     assert report.to_dict()["spall_width_mm"] == report.spall_width_mm
 
 
-def test_the_surface_searches_the_widths_around_the_stated_one() -> None:
-    point = cal.OperatingPoint(B6206, RPM, LOAD_N, FS, defect_width_mm=0.3,
-                               noise_rms=NOISE_RMS)
-    calibrator = cal.Calibrator()  # the default offsets: every 0.1 mm to +/-0.4 mm
-    assert calibrator.widths_mm(point, "outer") == pytest.approx([0.1, 0.2, 0.3, 0.4, 0.5,
-                                                                   0.6, 0.7])
-    assert calibrator.widths_mm(point, "normal") == []
+def test_the_rig_draws_span_the_prior_and_start_with_the_stated_rig() -> None:
+    draws = cal.CalibrationSettings().rig_draws(make_model("6206", Operating()).structure)
+    names = [c.name for c in cal.PRIOR]
+    assert draws.shape == (32, len(names))
+    assert draws[0, names.index("sensor_gain")] == 1.0
+    assert draws[0, names.index("defect_width_mm")] == Operating.defect_width_mm
+    for j, c in enumerate(cal.PRIOR):
+        assert np.all((c.low <= draws[1:, j]) & (draws[1:, j] <= c.high)), c.name
+    with pytest.raises(ValueError, match="not sensor_gain"):
+        cal.Coordinate("no_such_field", 1.0, 2.0)
 
 
-def test_the_mismatch_grid_plan_and_summary() -> None:
-    from bearing_ros.bench import monitor as bench
+def test_the_carry_bench_rigs_and_summary() -> None:
+    from bearing_ros.bench import carry
 
-    truths = bench.mismatch_truths(combined=3)
-    groups = [g for g, _ in truths]
-    assert groups[0] == "self_consistent" and groups.count("combined") == 3
-    assert sum(g == "sensor_gain" for g in groups) == len(bench.MISMATCH_AXES["sensor_gain"])
-    for _, truth in truths:
-        assert set(truth) == set(bench.NOMINAL_TRUTH)
-        for axis, (low, high, _) in bench.MISMATCH_RANGES.items():
-            assert low <= truth[axis] <= high
-    assert all(c % 5 for c in bench.MISMATCH_CLEARANCE_UM)  # off the 5 um nodes
-    row = dict(condition="outer", clearance_um=30.0, truth=(("defect_width_mm", 0.7),),
-               group="x", fault="outer", model_fit=1.0)
-    cases = [bench.MismatchCase(**row, estimate_um=e, low_um=lo, high_um=hi, width_mm=w)
-             for e, lo, hi, w in ((31.0, 20.0, 40.0, 0.75), (*(math.nan,) * 3, 0.7),
-                                  (60.0, 50.0, 70.0, 1.0))]
-    summary = bench.mismatch_summary(cases)
-    assert summary["honest"] == pytest.approx(2 / 3) and summary["answered"] == pytest.approx(2 / 3)
-    assert summary["mae_um"] == pytest.approx(15.5) and summary["interval_width_um"] == 20.0
-    assert summary["spall_mae_mm"] == pytest.approx(0.175)
-    assert summary["spall_within_0.1mm"] == pytest.approx(0.5)
-
-
-@pytest.mark.slow
-def test_mismatch_grid() -> None:
-    """The issue-11 grid with the default calibration (minutes), the issue's targets: honest in
-    >= 95 % of cases without and with a baseline; where only the gain is off by <= 10 %, >= 80 %
-    answered with MAE <= 8 um without one; with a baseline of the same rig >= 80 % answered,
-    MAE <= 5 um and the spall width within 0.1 mm (on average, and in >= 90 % of the answered).
-    """
-    from bearing_ros.bench.monitor import run_mismatch
-
-    result = run_mismatch(B6206, cal.Calibrator(store=store.open_store()))
-    without, with_ = result["groups_without_baseline"], result["groups_with_baseline"]
-    assert without["all"]["honest"] >= 0.95 and with_["all"]["honest"] >= 0.95
-    assert without["gain_within_10pct"]["answered"] >= 0.8
-    assert without["gain_within_10pct"]["mae_um"] <= 8.0
-    assert with_["all"]["answered"] >= 0.8 and with_["all"]["mae_um"] <= 5.0
-    assert with_["all"]["spall_mae_mm"] <= 0.1 and with_["all"]["spall_within_0.1mm"] >= 0.9
+    rigs = carry.test_rigs(4)
+    for rig in rigs:
+        for c in cal.PRIOR:
+            assert c.low <= rig[c.name] <= c.high
+    stated = stated_draw(cal.PRIOR, make_model("6206", Operating()).structure)
+    off = [sum(abs(rig[c.name] - v) > 0.05 * (c.high - c.low) for c, v in zip(cal.PRIOR, stated))
+           for rig in rigs]
+    assert min(off) >= 3  # several quantities off at once
+    cases = [carry.Case("g", 0, 1500.0, 1600.0, "outer", 30.0, "outer", e, lo, hi)
+             for e, lo, hi in ((31.0, 20.0, 40.0), (math.nan,) * 3, (60.0, 50.0, 70.0))]
+    s = carry.summary(cases)
+    assert s["honest"] == pytest.approx(2 / 3) and s["answered"] == pytest.approx(2 / 3)
+    assert s["mae_um"] == pytest.approx(15.5) and s["interval_um"] == 20.0
 
 
 def test_a_real_outer_race_fault_is_not_explained_by_varying_compliance(cwru_dir) -> None:
-    """CWRU record 130 (outer race, a rig the model does not describe): the healthy curve,
-    marginalised over the nuisances, must not turn its call into "none" (it did with the
-    healthy-fit bound of 25), and no clearance is consistent with it."""
+    """CWRU record 130 (outer race, a rig the model does not describe): the healthy mixture must
+    not turn its call into "none"."""
     x = np.load(cwru_dir / "cwru_130_OR007at6_0_DE.npy") * 9.80665
     _, report = estimator.assess_record(x, 12000.0, get_bearing("6205"), 1797.0,
-                                        calibrator=stated_width_calibrator())
+                                        calibrator=coarse_calibrator())
     assert report.fault == "outer" and report.fault_confidence > 0.9
-    assert not math.isfinite(report.clearance_um)

@@ -24,7 +24,7 @@ from bearing_ros.physics.bearing import bearing_from_mapping, get_bearing
 from bearing_ros.physics.integrator import StreamingSimulator, simulate
 from bearing_ros.physics.model import Operating, make_model
 
-from monitor_support import FS, simulated, small_calibrator, stated_width_calibrator
+from monitor_support import FS, simulated, small_calibrator, coarse_calibrator
 
 N = 2560  # 0.1 s chunks, as the simulator sends them
 B6206 = get_bearing("6206")
@@ -368,7 +368,7 @@ def test_the_simulator_streams_no_start_up_transient() -> None:
 
     def fault(x: np.ndarray) -> str:
         return assess_record(x, FS, B6206, 1500.0, 1600.0,
-                             calibrator=stated_width_calibrator())[1].fault
+                             calibrator=coarse_calibrator())[1].fault
 
     # (the raw transient, x_raw, was called "outer" until the healthy fit was marginalised over
     # the rig's nuisances, issue 11; it now passes as healthy too, so only the node's is judged)

@@ -313,7 +313,7 @@ def assess(analysis: Analysis, point: OperatingPoint, calibrator: Calibrator,
 
     def gain_free_cost(condition: str) -> float:
         m = mixture(condition, gain_free=True)
-        return math.inf if m is None else m.judge(f).reduced_cost
+        return math.inf if m is None else m.best_chi2(f) / m.k
 
     condition = CONDITION_OF_FAULT.get(fault)
     if decision.family == "outer":  # an outer call, or unknown leaning to outer

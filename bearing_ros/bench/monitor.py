@@ -14,11 +14,8 @@ is simulated with sensor noise (seed and start time differ from the calibration'
 accuracy and, per condition, the clearance mean absolute error and the share of true values inside
 the reported interval.
 
-With ``--mismatch``: the issue-11 grid (:func:`run_mismatch`): records of rigs that differ from
-the one the monitor assumes (sensor gain, housing damping, contact damping, housing mass, load,
-spall width), outer and inner race, clearances between the calibration's nodes: the share of
-honest cases (no estimate, or the truth inside the 95 % interval), the share answered, and the MAE
-and interval width of the answered.
+With ``--carry``: rigs off the model, without and with a healthy baseline carried across load,
+speed and condition (:mod:`bearing_ros.bench.carry`).
 """
 
 from __future__ import annotations
@@ -27,19 +24,17 @@ import math
 import os
 import statistics
 import time
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from ..defaults import CHUNK_S, FS_HZ, HOP_S, WINDOW_S
 from ..physics.bearing import Bearing
-from ..physics.model import Operating, Structure, make_model
-from ..physics.rig import noise_generator, sensor_output
+from ..physics.model import Operating, make_model
 
 if TYPE_CHECKING:
-    from ..analysis.calibration import Baseline, Calibrator
-    from ..analysis.estimator import HealthReport
+    from ..analysis.calibration import Calibrator
 
 GRID_RPM = (1500.0, 1800.0)
 GRID_LOAD_N = (800.0, 1600.0)
@@ -48,6 +43,8 @@ GRID_CLEARANCE_UM = tuple(float(c) for c in np.linspace(0.0, 100.0, 9))
 GRID_NOISE_RMS = 0.5
 """Sensor noise of the grid records, m/s^2 (about the healthy bearing's own level)."""
 GRID_DURATION_S = 2.0
+UPDATE_NOISE_RMS = 1.0
+"""Sensor noise of the update bench's record, m/s^2 (the shipped surface's: no calibration)."""
 GRID_SETTLE_S = 0.55
 GRID_SEED = 777
 EXPECTED_FAULT = {"normal": "none", "outer": "outer", "inner": "inner"}
@@ -192,9 +189,9 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
     rpm, load = Operating.rpm, Operating.load_n
     hop_s, window_s = HOP_S, WINDOW_S
     x = simulate(make_model(bearing, Operating(condition="outer")), window_s + 2.0,
-                 FS_HZ, noise_rms=GRID_NOISE_RMS, seed=1)[1]
+                 FS_HZ, noise_rms=UPDATE_NOISE_RMS, seed=1)[1]
     monitor = RollingMonitor(FS_HZ, bearing, rpm, load, window_s, hop_s,
-                             noise_rms=GRID_NOISE_RMS, calibrator=calibrator)
+                             noise_rms=UPDATE_NOISE_RMS, calibrator=calibrator)
     t0 = time.perf_counter()
     monitor.prepare(("normal", "outer"))
     calibration_s = time.perf_counter() - t0
@@ -223,218 +220,3 @@ def run_update_bench(bearing: Bearing, calibrator: Calibrator, updates: int
                                             noise_rms=GRID_NOISE_RMS, seed=2)[1]),
         "load_average_1min": os.getloadavg()[0],
     }
-
-
-# --- the mismatch grid (issue 11) -----------------------------------------------------------------
-
-MISMATCH_CONDITIONS = ("outer", "inner")
-MISMATCH_CLEARANCE_UM = (7.5, 27.5, 52.5, 77.5, 97.5)
-"""True clearances of the mismatch grid, um: all between the calibration's 5 um nodes."""
-MISMATCH_SEED = 9191
-BASELINE_CLEARANCE_UM = 12.5
-"""Clearance of the baseline records, um: a new 6206 in ISO class CN (5-20 um), between the
-calibration's nodes."""
-MISMATCH_AXES: dict[str, tuple[float, ...]] = {
-    "sensor_gain": (0.5, 0.8, 0.9, 0.95, 1.05, 1.1, 1.25, 2.0),
-    "housing_damping_factor": (0.5, 2.0),
-    "contact_damping_ratio": (0.05, 0.2),
-    "housing_mass_factor": (0.8, 1.2),
-    "load_factor": (0.9, 1.1),
-    "defect_width_mm": (0.5, 0.65, 1.0, 1.2),
-}
-"""One axis at a time (the others as assumed): what the rig's truth departs from the assumed
-rig in. Factors multiply the assumed value; ``load_factor`` is the true load over the stated."""
-MISMATCH_RANGES: dict[str, tuple[float, float, bool]] = {
-    "sensor_gain": (0.5, 2.0, True), "housing_damping_factor": (0.5, 2.0, True),
-    "contact_damping_ratio": (0.05, 0.2, True), "housing_mass_factor": (0.8, 1.2, False),
-    "load_factor": (0.9, 1.1, False), "defect_width_mm": (0.5, 1.2, False)}
-"""Ranges of the combined draws (low, high, log-uniform)."""
-MISMATCH_COMBINED = 6
-"""Draws per condition and clearance with every axis off at once (seeded)."""
-NOMINAL_TRUTH: dict[str, float] = {"sensor_gain": 1.0, "housing_damping_factor": 1.0,
-                                   "contact_damping_ratio": Structure().contact_damping_ratio,
-                                   "housing_mass_factor": 1.0, "load_factor": 1.0,
-                                   "defect_width_mm": Operating.defect_width_mm}
-
-
-@dataclass(frozen=True)
-class MismatchCase:
-    """One record of the mismatch grid: the truth and what the monitor said."""
-
-    condition: str
-    clearance_um: float
-    truth: tuple[tuple[str, float], ...]
-    group: str
-    fault: str
-    estimate_um: float
-    low_um: float
-    high_um: float
-    model_fit: float
-    width_mm: float
-
-    @property
-    def answered(self) -> bool:
-        return math.isfinite(self.estimate_um)
-
-    @property
-    def true_width_mm(self) -> float:
-        return dict(self.truth)["defect_width_mm"]
-
-    @property
-    def honest(self) -> bool:
-        """No estimate, or the truth inside the interval."""
-        return not self.answered or self.low_um <= self.clearance_um <= self.high_um
-
-    @classmethod
-    def judged(cls, condition: str, clearance_um: float, truth: Mapping[str, float],
-               group: str, report: "HealthReport | None") -> "MismatchCase":
-        """A case from the monitor's report (None: not judged, e.g. its baseline refused)."""
-        case = (condition, clearance_um, tuple(sorted(truth.items())), group)
-        if report is None:
-            return cls(*case, "", *(math.nan,) * 5)
-        return cls(*case, report.fault, report.clearance_um, report.clearance_um_low,
-                   report.clearance_um_high, report.model_fit, report.spall_width_mm)
-
-    def to_dict(self) -> dict[str, object]:
-        """The case as JSON values (NaN as None, the truth as a mapping)."""
-        return {"condition": self.condition, "clearance_um": self.clearance_um,
-                "group": self.group, "truth": dict(self.truth), "fault": self.fault,
-                "estimate_um": _finite(self.estimate_um), "low_um": _finite(self.low_um),
-                "high_um": _finite(self.high_um), "model_fit": _finite(self.model_fit),
-                "width_mm": _finite(self.width_mm)}
-
-
-def mismatch_truths(combined: int = MISMATCH_COMBINED, seed: int = MISMATCH_SEED
-                    ) -> list[tuple[str, dict[str, float]]]:
-    """(group, truth) of every mismatch: the nominal rig, each axis value alone, and
-    ``combined`` draws with every axis off."""
-    out = [("self_consistent", dict(NOMINAL_TRUTH))]
-    for axis, values in MISMATCH_AXES.items():
-        out += [(axis, {**NOMINAL_TRUTH, axis: v}) for v in values]
-    rng = np.random.default_rng(seed)
-    for _ in range(combined):
-        draw = {}
-        for axis, (low, high, log) in MISMATCH_RANGES.items():
-            u = rng.uniform()
-            draw[axis] = float(low * (high / low) ** u if log else low + (high - low) * u)
-        out.append(("combined", draw))
-    return out
-
-
-def _truth_model(bearing: Bearing, condition: str, clearance_um: float,
-                 truth: dict[str, float]):
-    s = Structure()
-    structure = replace(s, housing_damping_ns_per_m=s.housing_damping_ns_per_m
-                        * truth["housing_damping_factor"],
-                        contact_damping_ratio=truth["contact_damping_ratio"],
-                        housing_mass_kg=s.housing_mass_kg * truth["housing_mass_factor"])
-    op = Operating(rpm=Operating.rpm, load_n=Operating.load_n * truth["load_factor"],
-                   condition=condition, clearance_um=clearance_um,
-                   defect_width_mm=truth["defect_width_mm"])
-    return make_model(bearing, op, structure)
-
-
-def run_mismatch(bearing: Bearing, calibrator: Calibrator,
-                 clearances_um: Sequence[float] = MISMATCH_CLEARANCE_UM,
-                 combined: int = MISMATCH_COMBINED) -> dict[str, object]:
-    """The mismatch grid: records of rigs that differ from the assumed one (6206, 1500 rpm,
-    1600 N stated, 0.5 m/s^2 noise, 0.8 mm spall, the paper's structure, gain 1), judged by
-    :func:`~bearing_ros.analysis.estimator.assess_record` told the assumed values; a record is
-    ``gain * acceleration + noise`` (:func:`~bearing_ros.physics.rig.sensor_output`), 2 s after
-    0.55 s settling, seeds unlike the calibration's. Every record is judged twice: as it is, and
-    relative to a baseline of the same rig (same condition and spall) at
-    :data:`BASELINE_CLEARANCE_UM`, known (a baseline the model refuses leaves its records
-    without an estimate).
-    Reports, over all and per group, without and with the baseline, the share of honest cases
-    (no estimate, or the truth inside the 95 % interval), the share answered, MAE and mean
-    interval width of the answered, and how far their spall width is off."""
-    from ..analysis.estimator import assess_record
-    from ..physics.batch import simulate_batch
-
-    t0 = time.perf_counter()
-    truths = mismatch_truths(combined)
-    # (condition, clearance, index of the truth): the cases, then one baseline per condition and
-    # truth, the case's baseline the one with its condition and truth
-    plan = [(c, k, n) for c in MISMATCH_CONDITIONS for k in clearances_um
-            for n in range(len(truths))]
-    bases = [(c, BASELINE_CLEARANCE_UM, n) for c in MISMATCH_CONDITIONS
-             for n in range(len(truths))]
-    models = [_truth_model(bearing, c, k, truths[n][1]) for c, k, n in plan + bases]
-    settle = int(round(GRID_SETTLE_S * FS_HZ))
-    clean = simulate_batch(models, GRID_DURATION_S + settle / FS_HZ, FS_HZ,
-                           seed=MISMATCH_SEED)[:, 1, settle:]
-    rng = noise_generator(MISMATCH_SEED)
-    records = [sensor_output(a, truths[n][1]["sensor_gain"], GRID_NOISE_RMS, rng)
-               for a, (_, _, n) in zip(clean, plan + bases)]
-    simulated_s = time.perf_counter() - t0
-
-    def judge(x: np.ndarray, **kwargs):
-        return assess_record(x, FS_HZ, bearing, Operating.rpm, Operating.load_n,
-                             noise_rms=GRID_NOISE_RMS, calibrator=calibrator, **kwargs)[1]
-
-    baselines: dict[tuple[str, int], Baseline | None] = {}
-    refused = []
-    for (condition, clearance, n), x in zip(bases, records[len(plan):]):
-        try:
-            baselines[condition, n] = judge(x, baseline_clearance_um=clearance).baseline
-        except ValueError as exc:
-            baselines[condition, n] = None
-            refused.append(f"{condition} {truths[n][0]} {truths[n][1]}: {exc}")
-    cases: dict[str, list[MismatchCase]] = {"without": [], "with": []}
-    for (condition, clearance, n), x in zip(plan, records):
-        group, truth = truths[n]
-        baseline = baselines[condition, n]
-        cases["without"].append(MismatchCase.judged(condition, clearance, truth, group,
-                                                    judge(x)))
-        cases["with"].append(MismatchCase.judged(condition, clearance, truth, group,
-                                                 judge(x, baseline=baseline) if baseline
-                                                 else None))
-    out: dict[str, object] = {}
-    for name, rows in cases.items():
-        out[f"groups_{name}_baseline"] = _mismatch_groups(rows)
-        out[f"cases_{name}_baseline"] = [c.to_dict() for c in rows]
-    out.update({"fault_right": sum(c.fault == c.condition for c in cases["without"])
-                / len(plan),
-                "baselines_refused": refused, "baseline_clearance_um": BASELINE_CLEARANCE_UM,
-                "clearance_um": list(clearances_um), "combined_draws": combined,
-                "assumed": {"bearing": bearing.name, "rpm": Operating.rpm,
-                            "load_n": Operating.load_n, "noise_rms": GRID_NOISE_RMS,
-                            "defect_width_mm": Operating.defect_width_mm},
-                "records": len(plan) + len(bases), "simulate_s": simulated_s,
-                "wall_s": time.perf_counter() - t0, "load_average_1min": os.getloadavg()[0]})
-    return out
-
-
-def _mismatch_groups(cases: Sequence[MismatchCase]) -> dict[str, dict[str, object]]:
-    """:func:`mismatch_summary` over all cases and per group (and the gain within 10 %, and the
-    assumed rig per condition)."""
-    groups: dict[str, list[MismatchCase]] = {"all": list(cases)}
-    for case in cases:
-        groups.setdefault(case.group, []).append(case)
-        gain = dict(case.truth)["sensor_gain"]
-        if case.group == "sensor_gain" and abs(gain - 1.0) <= 0.1 + 1e-9:
-            groups.setdefault("gain_within_10pct", []).append(case)
-    for condition in MISMATCH_CONDITIONS:
-        groups[f"self_consistent_{condition}"] = [
-            c for c in groups["self_consistent"] if c.condition == condition]
-    return {name: mismatch_summary(rows) for name, rows in groups.items()}
-
-
-def _finite(value: float) -> float | None:
-    return float(value) if math.isfinite(value) else None
-
-
-def mismatch_summary(rows: Sequence[MismatchCase]) -> dict[str, object]:
-    """Honest share, answered share, and of the answered: MAE and mean interval width, um, the
-    spall width's mean absolute error, mm, and the share of widths within 0.1 mm."""
-    answered = [r for r in rows if r.answered]
-    out: dict[str, object] = {"cases": len(rows),
-                              "honest": sum(r.honest for r in rows) / len(rows),
-                              "answered": len(answered) / len(rows)}
-    if answered:
-        out["mae_um"] = float(np.mean([abs(r.estimate_um - r.clearance_um) for r in answered]))
-        out["interval_width_um"] = float(np.mean([r.high_um - r.low_um for r in answered]))
-        width_error = [abs(r.width_mm - r.true_width_mm) for r in answered]
-        out["spall_mae_mm"] = float(np.mean(width_error))
-        out["spall_within_0.1mm"] = float(np.mean([e <= 0.1 + 1e-9 for e in width_error]))
-    return out

@@ -25,13 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "(lines only, no calibration; a few minutes).")
     p.add_argument("--grid", action="store_true",
                    help="run the accuracy grid (speeds x loads x conditions x clearances)")
-    p.add_argument("--mismatch", action="store_true",
-                   help="run the mismatch grid (issue 11): rigs that differ from the assumed one "
-                        "in sensor gain, damping, housing mass, load and spall width, judged "
-                        "without and with a baseline of the same rig; honest and answered "
-                        "shares, MAE, "
-                        "interval width and spall error (270 records and 54 baselines; about 2 "
-                        "min on a 2-core machine with a cold cache, 40 s with the curves cached)")
+    p.add_argument("--carry", action="store_true",
+                   help="run the carry bench (issue 22): 16 rigs off the model in several "
+                        "quantities at once, 800-3200 N, 900-1800 rpm, healthy and faulty, "
+                        "without a baseline and with a healthy one carried to other loads, "
+                        "speeds and conditions; honest and answered shares, MAE, interval width "
+                        "(about 700 records of 4 s; minutes on 2 cores, judged on the surface)")
     p.add_argument("--diagnosis", action="store_true",
                    help="run the fault-call grid: ball/outer/inner, steady 900-1800 rpm and "
                         "run-ups/coast-downs 900 <-> 1800 rpm in 4 s, noise 1 m/s^2")
@@ -51,13 +50,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..bench.diagnosis import run_diagnosis_grid, table  # numba
-    from ..bench.monitor import run_grid, run_mismatch, run_update_bench
+    from ..bench.carry import run_carry
+    from ..bench.monitor import run_grid, run_update_bench
     from ..physics.bearing import get_bearing
 
     if args.updates < 1:
         raise ValueError(f"--updates must be at least 1, got {args.updates}")
     bearing = get_bearing("6206")
-    chosen = [f"--{name}" for name in ("grid", "diagnosis", "mismatch") if getattr(args, name)]
+    chosen = [f"--{name}" for name in ("grid", "diagnosis", "carry") if getattr(args, name)]
     if len(chosen) > 1:
         raise ValueError(f"{' and '.join(chosen)} are separate benchmarks: give one")
     if args.diagnosis:
@@ -69,8 +69,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(result))
         return 0
     calibrator = calibrator_from_args(args)
-    if args.mismatch:
-        result = run_mismatch(bearing, calibrator)
+    if args.carry:
+        result = run_carry(bearing, calibrator)
     elif args.grid:
         result = run_grid(bearing, calibrator, cage_slip=args.cage_slip,
                           defect_width_mm=args.defect_width_mm,
@@ -79,12 +79,10 @@ def run(args: argparse.Namespace) -> int:
         result = run_update_bench(bearing, calibrator, args.updates)
     if args.json:
         print(json.dumps(result))
-    elif args.mismatch:
-        for which in ("without", "with"):
-            print(f"{which} a baseline")
-            for name, row in result[f"groups_{which}_baseline"].items():
-                print(f"  {name:28s} " + ", ".join(f"{k} {v:.3g}" for k, v in row.items()))
-        print(f"{'fault_right':30s} {result['fault_right']:.3g}")
+    elif args.carry:
+        for name in ("without_baseline", "issue_case", "with_baseline", "with_baseline_race",
+                     "carry_points_without_baseline"):
+            print(f"{name:30s} " + ", ".join(f"{k} {v:.3g}" for k, v in result[name].items()))
         for line in result["baselines_refused"]:
             print(f"baseline refused: {line}")
     else:

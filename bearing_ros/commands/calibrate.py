@@ -19,8 +19,10 @@ from pathlib import Path
 
 from .common import add_bearing_arguments, add_limited_argument, bearing_from_args
 
-RPM_STEP = 100.0
-"""Speed nodes' spacing, rpm (fault curves do not interpolate over 200 rpm: docs/monitor.md)."""
+RPM_STEP = 150.0
+"""Speed nodes' spacing, rpm: fault curves interpolate to about 0.2 of the rig prior's spread
+over 100 rpm and 0.7 over 200 (research issue 22, docs/monitor.md); 150 halves the cost of 100
+for the shipped surface, and the carry bench measures honesty between its nodes."""
 LOAD_RATIO = 2.0
 """Largest ratio of neighbouring load nodes (interpolated in c / delta0(F))."""
 

@@ -229,7 +229,9 @@ class Mixture:
         self.condition = parts[0][0].condition
         self.fine_um = np.asarray(fine_um, dtype=float)
         self.mu = np.concatenate(mus, axis=1)          # (M, P*C, k)
-        self.inv = np.concatenate(invs)                # (P*C, k, k)
+        # whitened: chi2 = |(f - mu) L|^2 with inv = L L^T, so a window costs one small product
+        self._white = np.linalg.cholesky(np.concatenate(invs))   # (P*C, k, k)
+        self._mu_white = np.einsum("mck,ckj->mcj", self.mu, self._white)
         self.logdet = np.concatenate(logdets)          # (P*C,)
         self.t = np.concatenate(weights, axis=1)       # (F, P*C)
         self.guard = guard
@@ -250,9 +252,13 @@ class Mixture:
 
     def loglik(self, features: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """chi2 and log likelihood (M, P*C) of an indicator vector (k,)."""
-        r = features[self._index][None, None, :] - self.mu
-        chi2 = np.einsum("mck,ckj,mcj->mc", r, self.inv, r)
+        z = np.einsum("k,ckj->cj", features[self._index], self._white)[None] - self._mu_white
+        chi2 = np.einsum("mck,mck->mc", z, z)
         return chi2, -0.5 * (chi2 + self.logdet[None])
+
+    def best_chi2(self, features: np.ndarray) -> float:
+        """The best component's chi2 (how well any draw explains the window), alone."""
+        return float(self.loglik(features)[0].min())
 
     def judge(self, features: np.ndarray, weights: np.ndarray | None = None) -> Judgement:
         """The clearance of a record's indicator vector (k,: :func:`indicator_vector`);

@@ -4,9 +4,11 @@ Dask cluster (local, sized to the machine, or a running scheduler: the dataset e
 
 Each task simulates the draws x clearance nodes of its node (:func:`~.bank.simulate_node`) and
 returns its :class:`~.bank.Bank` (a few kB), which the client writes at once into
-``<SURFACE>.parts/``: an interrupted build keeps every node it finished, and the same command
-run again makes only the rest (the parts' directory holds the build's key; another build's parts
-are not reused). The surface is assembled when every node is done and the parts removed.
+``<SURFACE>.parts/<key>.npz``, the key a hash of everything the node depends on (the point and
+its speed, load and condition, the build settings, the code's :func:`~.key.source_hash`): an
+interrupted build keeps every node it finished, and the same command run again, or one over a
+grid that shares nodes with it, makes only the rest. The surface is assembled when every node is
+done and the parts removed.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ...physics.model import Operating
 from ...physics.version import MODEL_VERSION
 from .bank import Bank, simulate_node
 from .key import source_hash
@@ -70,8 +73,13 @@ def surface_meta(point: OperatingPoint, settings: CalibrationSettings, rpm: Sequ
             "conditions": list(conditions)}
 
 
-def build_key(meta: dict[str, Any]) -> str:
-    return hashlib.sha256(json.dumps(meta, sort_keys=True).encode()).hexdigest()[:24]
+def node_key(meta: dict[str, Any], rpm: float, load_n: float, condition: str) -> str:
+    """The key of one node's part: what it depends on (the surface's point, settings and code,
+    its speed, load and condition), not the grid it is part of."""
+    parts = {k: meta[k] for k in ("format", "model_version", "code", "libraries", "point",
+                                  "settings")}
+    text = json.dumps({**parts, "node": [float(rpm), float(load_n), condition]}, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
 @dataclass
@@ -119,17 +127,17 @@ def build_surface(point: OperatingPoint, settings: CalibrationSettings, rpm: Seq
     draws = settings.rig_draws(point.structure)
     meta = surface_meta(point, settings, rpm, load_n, conditions)
     parts_dir = out.with_name(out.name + ".parts")
-    key = build_key(meta)
-    if parts_dir.is_dir() and (parts_dir / "key").is_file() \
-            and (parts_dir / "key").read_text().strip() != key:
-        shutil.rmtree(parts_dir)  # another build's parts
     parts_dir.mkdir(parents=True, exist_ok=True)
-    (parts_dir / "key").write_text(key + "\n")
-    nodes = [(i, j, q) for q in range(len(conditions)) for i in range(len(rpm))
-             for j in range(len(load_n))]
+    # speed nodes outward from the model's default speed: a partial build spans a speed range
+    # around it (the parts can be assembled for a look before the end)
+    first = Operating.rpm
+    nodes = [(i, j, q) for i in sorted(range(len(rpm)), key=lambda i: (abs(rpm[i] - first), i))
+             for j in range(len(load_n)) for q in range(len(conditions))]
     banks: dict[tuple[int, int, int], Bank] = {}
+    paths = {(i, j, q): parts_dir / f"{node_key(meta, rpm[i], load_n[j], conditions[q])}.npz"
+             for i, j, q in nodes}
     for node in nodes:
-        path = parts_dir / ("%d_%d_%d.npz" % node)
+        path = paths[node]
         if path.is_file():
             with contextlib.suppress(OSError, ValueError, KeyError):
                 banks[node] = Bank.load(path)
@@ -144,7 +152,7 @@ def build_surface(point: OperatingPoint, settings: CalibrationSettings, rpm: Seq
         with contextlib.ExitStack() as stack:
             if client is None:
                 client = stack.enter_context(connect(scheduler, workers))
-            _run(client, point, settings, draws, rpm, load_n, conditions, pending, parts_dir,
+            _run(client, point, settings, draws, rpm, load_n, conditions, pending, paths,
                  banks, stats, per_node, len(nodes), progress)
     stats["simulated_s"] = stats["records"] * (settings.windows * point.window_s
                                                + settings.settle_s)
@@ -158,7 +166,7 @@ def build_surface(point: OperatingPoint, settings: CalibrationSettings, rpm: Seq
 
 def _run(client: Any, point: OperatingPoint, settings: CalibrationSettings, draws: np.ndarray,
          rpm: list[float], load_n: list[float], conditions: Sequence[str],
-         pending: list[tuple[int, int, int]], parts_dir: Path,
+         pending: list[tuple[int, int, int]], paths: dict[tuple[int, int, int], Path],
          banks: dict[tuple[int, int, int], Bank], stats: dict[str, float], per_node: int,
          total: int, progress: Callable[[NodeProgress], None] | None) -> None:
     from dataclasses import replace
@@ -192,7 +200,7 @@ def _run(client: Any, point: OperatingPoint, settings: CalibrationSettings, draw
     for future in window:
         node = futures.pop(future.key)
         bank, cpu = future.result()  # a node failing every try stops the build; kept: the rest
-        bank.save(parts_dir / ("%d_%d_%d.npz" % node))
+        bank.save(paths[node])
         banks[node] = bank
         future.release()
         done += 1
