@@ -35,6 +35,7 @@ def test_every_command_has_help(capsys) -> None:
     (("bench-pairs",), "about 3 min with the defaults"),
     (("bench-recorder",), "1 h and a 1 min warm-up"),
     (("demo",), "about 35 s"),
+    (("calibrate",), "about 40 CPU s per node"),
     (("sweep",), "--quick 5-10 s"),
     (("log", "plot"), "seconds with the calibration cached"),
 ])

@@ -22,6 +22,7 @@ from ..physics.model import Operating, Structure
 from .diagnostics import Analysis
 from .diagnostics_config import DiagnosticsConfig
 from .calibration import Baseline, Calibrator, OperatingPoint
+from .calibration.rate import RateMatch
 from .estimator import HealthReport, assess, check_baseline_clearance, fit_baseline
 from .rolling import RollingAnalyzer
 
@@ -81,6 +82,7 @@ class RollingMonitor:
         self.use_model = use_model
         self.analyzer = RollingAnalyzer(fs_hz, self.bearing, rpm, window_s=window_s,
                                         hop_s=hop_s, config=config)
+        self.analyzer.keep_windows = True  # a stream faster than the surface: resampled
         self.calibrator = Calibrator() if calibrator is None else calibrator
         self._point = OperatingPoint(self.bearing, rpm, load_n, fs_hz, defect_width_mm,
                                      defect_depth_mm, noise_rms, channel, window_s,
@@ -88,6 +90,7 @@ class RollingMonitor:
         self.baseline: Baseline | None = None
         self._mark: tuple[float, float, str] | None = None
         self._changed_at = 0  # stream index of the last change of operating point
+        self._match: tuple[OperatingPoint | None, RateMatch | None] = (None, None)
 
     def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
                       source: str = "") -> None:
@@ -156,20 +159,37 @@ class RollingMonitor:
             self._point = replace(self._point, fs_hz=float(fs_hz), config=self.analyzer.config)
         out = Reports()
         window = self.analyzer.window_samples
-        for a in analyses:
+        windows, self.analyzer.windows = self.analyzer.windows, []
+        match = self._rate_match() if self.use_model else None
+        for a, samples in zip(analyses, windows):
             mark, self._mark = self._mark, None
-            report = assess(a, self._point, self.calibrator, end_sample=a.end_sample,
-                            use_model=self.use_model, baseline=None if mark else self.baseline,
+            vector = None if match is None else match.vector(samples)
+            report = assess(a, self._point if match is None else match.point, self.calibrator,
+                            vector,
+                            end_sample=a.end_sample, use_model=self.use_model,
+                            baseline=None if mark else self.baseline,
                             straddles=a.end_sample - window < self._changed_at)
             out.reports.append(report if mark is None
-                               else self._take_baseline(a, report, *mark, out))
+                               else self._take_baseline(
+                                   a, report, *mark, out,
+                                   None if match is None else (match.point, vector)))
         return out
 
+    def _rate_match(self) -> RateMatch | None:
+        """The point's :class:`~bearing_ros.analysis.calibration.rate.RateMatch` (a stream
+        faster than the surface), remembered while the point holds."""
+        if self._match[0] != self._point:
+            self._match = (self._point, self.calibrator.rate_match(self._point))
+        return self._match[1]
+
     def _take_baseline(self, analysis: Analysis, report: HealthReport, clearance_um: float,
-                       clearance_sd_um: float, source: str, out: Reports) -> HealthReport:
+                       clearance_sd_um: float, source: str, out: Reports,
+                       matched: tuple[OperatingPoint, np.ndarray] | None = None
+                       ) -> HealthReport:
+        point, features = matched or (self._point, analysis.features)
         try:
-            self.baseline = fit_baseline(report, analysis.features, self._point,
-                                         self.calibrator, clearance_um, clearance_sd_um)
+            self.baseline = fit_baseline(report, features, point, self.calibrator,
+                                         clearance_um, clearance_sd_um)
         except ValueError as exc:
             line = f"baseline refused, the one in force kept: {exc}"
             out.notices.append(line)

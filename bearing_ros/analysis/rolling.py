@@ -54,6 +54,10 @@ class RollingAnalyzer:
         self._window_s, self._hop_s = float(window_s), float(hop_s)
         self._base_config = config
         self.gaps = 0
+        self.keep_windows = False
+        """Keep each analysed window's samples in :attr:`windows` (in the order of the
+        analyses returned), for a caller that needs them (a clearance at another rate)."""
+        self.windows: list[np.ndarray] = []
         """Resets caused by a gap in ``first_sample`` or a new sample rate."""
         self.skipped = 0
         """Windows that gave no analysis (constant samples, e.g. a dead sensor)."""
@@ -208,12 +212,15 @@ class RollingAnalyzer:
             power += b.inner_power + b.cross_power
             count += b.inner_count + b.cross_count
         spectrum = spectrum_from_power(power, count, seg, self.fs_hz)
+        window = self._buffer.copy()
         try:
             known = bool(np.all(self._speed > 0))  # (NaN compares False)
-            result = analyze(self._buffer.copy(), self.fs_hz, self.bearing, self.rpm,
+            result = analyze(window, self.fs_hz, self.bearing, self.rpm,
                              self.config, moments=moments, spectrum=spectrum,
                              shaft_hz=self._speed.copy() if known else None)
         except ValueError:  # a constant window (a dead sensor): nothing to analyse
             self.skipped += 1
             return None
+        if self.keep_windows:
+            self.windows.append(window)
         return replace(result, end_sample=self._position)

@@ -28,7 +28,9 @@ LOAD_RATIO = 2.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("calibrate", help="calibration surface over speed x load, on Dask")
+    p = sub.add_parser("calibrate", help="calibration surface over speed x load, on Dask (about "
+                                         "40 CPU s per node; the shipped surface, 63 nodes, "
+                                         "about 45 CPU min)")
     p.add_argument("rig", nargs="?", type=Path, metavar="RIG.yaml",
                    help="the rig's structure file (default: the paper's rig)")
     p.add_argument("--rpm", required=True, metavar="A:B",

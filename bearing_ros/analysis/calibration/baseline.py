@@ -16,6 +16,7 @@ and the answer stays as wide as without it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -38,13 +39,15 @@ MAX_FILE_BYTES = 1 << 20
 """The largest baseline file read, bytes (one is about 1 kB)."""
 
 
+@functools.lru_cache(maxsize=64)
 def draws_key(point: OperatingPoint, settings: CalibrationSettings) -> str:
     """What a baseline's weights refer to: the bank's draws of this rig (bearing, structure,
-    prior, count, seed) and the model version; the same at every speed, load and condition."""
+    prior, count, seed) and the model version; the same at every speed, load, condition and
+    sample rate (the weights are a posterior over rigs). Remembered (a monitor asks every
+    window)."""
     draws = settings.rig_draws(point.structure)
     text = json.dumps({"bearing": point.bearing.name, "draws": draws.round(12).tolist(),
-                       "prior": [repr(c) for c in settings.prior], "model": MODEL_VERSION,
-                       "sensor": [point.fs_hz, point.noise_rms, point.channel, point.window_s]},
+                       "prior": [repr(c) for c in settings.prior], "model": MODEL_VERSION},
                       sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 

@@ -21,6 +21,7 @@ from pathlib import Path
 from ...physics.model import Operating
 from .bank import Bank, Mixture, simulate_node
 from .key import calibration_key
+from .rate import RateMatch, rate_match
 from .settings import CalibrationSettings, OperatingPoint
 from .store import BankStore, MemoryStore
 from .surface import Surface, SurfaceError
@@ -75,6 +76,16 @@ class Calibrator:
         """Whether ``point`` is judged from the surface (no simulation)."""
         return self.surface is not None and self.surface.covers(point, self.settings)
 
+    def rate_match(self, point: OperatingPoint) -> RateMatch | None:
+        """How a stream faster than the surface is judged at its rate (:mod:`~.rate`), or None
+        (the point is covered as it is, or cannot be matched)."""
+        if self.surface is None or self.covers(point):
+            return None
+        stated = self.surface.meta.get("point", {})
+        match = rate_match(point, float(stated.get("fs_hz", "nan")),
+                           float(stated.get("noise_rms", "nan")))
+        return match if match is not None and self.covers(match.point) else None
+
     def ready(self, point: OperatingPoint, conditions: tuple[str, ...]) -> bool:
         """Whether every condition's mixture at ``point`` can be had without simulating."""
         if self.covers(point):
@@ -110,7 +121,7 @@ class Calibrator:
                 gain_free: bool = False) -> Mixture:
         """The :class:`~.bank.Mixture` a record of ``n_windows`` windows at ``point`` is judged
         by (``gain_free``: without ``log(rms)``)."""
-        item = (self.on_demand_point(point), condition, int(n_windows), gain_free)
+        item = (point, condition, int(n_windows), gain_free)
         with self._lock:
             mixture = self._mixtures.get(item)
             if mixture is not None:
