@@ -1,6 +1,6 @@
 """Shared test fixtures and helpers, and the test tiers.
 
-Every test is in exactly one tier (docs/testing-tiers.md):
+Every test is in exactly one tier (docs/testing.md):
 
 - the default tier, ``pytest`` (setup.cfg: ``-m "not slow and not ros"``): unit and core tests;
 - ``pytest -m ros``: the tests that start ROS participants (rclpy in the test process, node
