@@ -42,11 +42,11 @@
   <exec_depend>python3-dask</exec_depend>
   <exec_depend>python3-distributed</exec_depend>
   <exec_depend>python3-pyarrow-pip</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
-  <test_depend>python3-pandas</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -67,9 +67,10 @@ setup(
         "lz4>=4",
         "dask[distributed]>=2024.1",
         "pyarrow>=15",
+        "pandas>=2",  # the datasets' tables as DataFrames (docs/datasets.md)
         *ROS_WHEELS,
     ],
-    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6", "pandas>=2"],
+    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6"],
                     "colcon": ["colcon-common-extensions>=0.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",

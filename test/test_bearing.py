@@ -201,3 +201,27 @@ def test_geometric_drop_is_the_lowest_ball_over_the_pit() -> None:
             brute.append(r - height)
         np.testing.assert_allclose(br.defect_depth_at(d_b, width, depth, x), brute, atol=2e-9)
     assert br.defect_depth_at(d_b, width, 0.1e-3, 0.0) == br.defect_depth(d_b, width, 0.1e-3)
+
+
+DATASHEET = ("balls: 16\nball_diameter_mm: 8.407\npitch_diameter_mm: 71.501\n"
+             "contact_angle_deg: 15.17\n")
+"""The four datasheet numbers of a bearing with a contact angle (issue 24: refused with "ball
+(8.407 mm) is larger than the raceway gap (8.114 mm)": the raceways were taken at the pitch
+-/+ d_b cos(alpha), a gap narrower than the ball)."""
+
+
+def test_the_four_datasheet_numbers_make_a_bearing(tmp_path) -> None:
+    sheet, full = tmp_path / "sheet.yaml", tmp_path / "full.yaml"
+    sheet.write_text(DATASHEET)
+    full.write_text(DATASHEET + "inner_raceway_mm: 63.094\nouter_raceway_mm: 79.908\n")
+    b, given = br.load_bearing_file(sheet), br.load_bearing_file(full)
+    assert b.inner_raceway == pytest.approx((71.501 - 8.407) * 1e-3)  # the groove bottoms
+    assert b.outer_raceway == pytest.approx((71.501 + 8.407) * 1e-3)
+    assert br.fault_frequencies(b, 60).as_dict() == pytest.approx(
+        br.fault_frequencies(given, 60).as_dict())  # the angle enters the kinematics
+    assert b.gamma == pytest.approx(8.407 * math.cos(math.radians(15.17)) / 71.501)
+    for race in ("inner", "outer"):
+        assert br.hertz_contact(b, race).stiffness == pytest.approx(
+            br.hertz_contact(given, race).stiffness, rel=1e-12)
+        assert br.hertz_contact(b, race).stiffness == pytest.approx(
+            hamrock_brewe_stiffness(b, race, 2.08e11, 0.3), rel=0.02)

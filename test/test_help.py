@@ -4,6 +4,7 @@ analyze --help did not say --rpm is required for .npy/.csv/.wav)."""
 
 from __future__ import annotations
 
+import argparse
 import re
 
 import pytest
@@ -50,3 +51,22 @@ def test_analyze_help_says_what_a_plain_file_needs(capsys) -> None:
     assert "--fs FS sample rate; required for .npy, .wav" in text
     assert "Integer samples (PCM WAV, integer arrays) without --scale or --units have no " \
            "physical scale" in text
+
+
+def _parsers(parser: argparse.ArgumentParser):
+    """``parser`` and every parser below it (commands and their verbs)."""
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                yield from _parsers(sub)
+
+
+def test_help_texts_render_their_percent_signs() -> None:
+    """Issue 24: ``log plot --help`` printed "95 %%" (a description is not %-formatted, an
+    argument's help is): every help renders, and no rendered help shows a doubled sign."""
+    parsers = list(_parsers(cli.build_parser()))
+    assert len(parsers) > len(COMMANDS)
+    for parser in parsers:
+        text = parser.format_help()  # an unescaped % in an argument's help raises here
+        assert "%%" not in text, (parser.prog, text[text.index("%%") - 60:][:120])

@@ -34,6 +34,9 @@ DEPENDENCIES: tuple[tuple[str | None, tuple[str, ...]], ...] = (
     ("lz4", ("python3-lz4",)),
     ("dask[distributed]", ("python3-dask", "python3-distributed")),
     ("pyarrow", ("python3-pyarrow-pip",)),
+    # the datasets' tables as DataFrames (docs/datasets.md: `.to_pandas()`; issue 24: it came
+    # only with the test extra); 85 MB installed, on about 800 MB
+    ("pandas", ("python3-pandas",)),
     ("ros-rclpy", ("rclpy",)),
     ("ros-std-msgs", ("std_msgs",)),
     ("ros-diagnostic-msgs", ("diagnostic_msgs",)),
@@ -47,7 +50,6 @@ DEPENDENCIES: tuple[tuple[str | None, tuple[str, ...]], ...] = (
     ("test: pytest", ("python3-pytest",)),
     ("test: rosbags", ("python3-rosbags-pip",)),
     ("test: ruff", ("python3-ruff-pip",)),
-    ("test: pandas", ("python3-pandas",)),
 )
 """Every dependency, once. The ``colcon`` extra (colcon itself, the build tool) is no dependency
 of the package and has no key."""

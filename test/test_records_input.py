@@ -205,3 +205,17 @@ def test_a_record_is_never_written_through_a_link(tmp_path, suffix) -> None:
     assert target.read_text() == "a user's file" and not link.is_symlink()
     assert np.allclose(read_record(link).channels["y"], accel[1], rtol=1e-8)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted([target.name, link.name])
+
+
+@pytest.mark.parametrize("time_column", ["time_s", "time", "t", "t_s", "Time_s"])
+def test_csv_time_column_names_give_the_sample_rate(tmp_path, time_column) -> None:
+    """Issue 24: ``time_s,accel`` was refused ("2 data columns and none named x or y"): the
+    usual names of a time column are taken as one, and give the sample rate."""
+    path = tmp_path / "record.csv"
+    n = 64
+    path.write_text(f"{time_column},accel\n" + "".join(f"{i / FS:.9f},{np.sin(i):.6f}\n"
+                                                       for i in range(n)))
+    record = read_record(path)
+    assert list(record.channels) == [""]
+    assert record.fs_hz == pytest.approx(FS, rel=1e-6)
+    np.testing.assert_allclose(record.channels[""], np.round(np.sin(np.arange(n)), 6))

@@ -64,7 +64,7 @@ def add_plot(verbs: argparse._SubParsersAction) -> None:
                      "over time, to a PNG",
         description="Replay a recorded vibration stream through the monitor's core (the updates "
                     "the live monitor gave) and draw, on one time axis: the clearance estimate "
-                    "with its 95 %% interval and the set value the stream's metadata states, the "
+                    "with its 95 % interval and the set value the stream's metadata states, the "
                     "fault confidence, the health level, and an envelope-spectrum waterfall "
                     "with the fault frequencies marked. Takes about as long as analyze on the "
                     "log: seconds with the calibration cached (after a demo), 5-20 s more per "

@@ -202,6 +202,11 @@ def _numbers(fields: list[str]) -> list[float] | None:
         return None
 
 
+TIME_COLUMNS = ("t", "time")
+"""Names of a CSV's time column (also with a unit: ``t_s``, ``time_s``, ``time_ms``; any case):
+its steps give the sample rate where the metadata does not."""
+
+
 def read_csv(path: Path) -> Record:
     """A CSV of samples: ``#`` lines are comments (one may hold JSON metadata or ``key=value``
     pairs), the first other line may be a header (a line that is not all numbers; ``nan`` and
@@ -247,7 +252,8 @@ def read_csv(path: Path) -> Record:
         if cols:
             channels[name] = values[:, cols[0]]
     fs = float_or_none(meta.get("fs_hz"))
-    time_cols = [i for i, h in enumerate(names) if h in ("t", "time") or h.startswith("t_")]
+    time_cols = [i for i, h in enumerate(names) if h in TIME_COLUMNS
+                 or h.startswith(tuple(f"{t}_" for t in TIME_COLUMNS))]
     if fs is None and time_cols and values.shape[0] > 1:
         step = np.diff(values[:, time_cols[0]])
         fs = float(1.0 / step.mean()) if np.all(step > 0) else None

@@ -125,8 +125,14 @@ _OPTIONAL = ("bore_mm", "outside_mm", "inner_raceway_mm", "outer_raceway_mm", "i
 def bearing_from_mapping(name: str, data: Mapping[str, Any]) -> Bearing:
     """Build a :class:`Bearing` from catalogue units (mm, deg, kg).
 
-    Raceway diameters default to d_m -/+ d_b cos(alpha); bore and outside diameters, when absent,
-    to the raceways -/+ one ball diameter; the ball mass to a steel sphere. A ``name`` key (as
+    The four datasheet numbers (``balls``, ``ball_diameter_mm``, ``pitch_diameter_mm``,
+    ``contact_angle_deg``) are enough. The raceway (groove bottom) diameters default to
+    d_m -/+ d_b: the ball fills the gap between them whatever the contact angle, which enters the
+    kinematics (gamma = d_b cos(alpha) / d_m) and not the groove's size (d_m -/+ d_b cos(alpha),
+    the default before issue 24, left a gap narrower than the ball at any angle but 0, and
+    refused the bearing); the Hertz contact takes its rolling curvature there. Bore and outside
+    diameters, when absent, default to the raceways -/+ one ball diameter; the ball mass to a
+    steel sphere. A ``name`` key (as
     :meth:`Bearing.as_dict_mm` writes) names the bearing instead of ``name``.
 
     Raises:
@@ -151,8 +157,8 @@ def bearing_from_mapping(name: str, data: Mapping[str, Any]) -> Bearing:
     d_b = values["ball_diameter_mm"] * 1e-3
     d_m = values["pitch_diameter_mm"] * 1e-3
     alpha = math.radians(values["contact_angle_deg"])
-    d_i = values.get("inner_raceway_mm", (d_m - d_b * math.cos(alpha)) * 1e3) * 1e-3
-    d_o = values.get("outer_raceway_mm", (d_m + d_b * math.cos(alpha)) * 1e3) * 1e-3
+    d_i = values.get("inner_raceway_mm", (d_m - d_b) * 1e3) * 1e-3
+    d_o = values.get("outer_raceway_mm", (d_m + d_b) * 1e3) * 1e-3
     return Bearing(
         name=name,
         balls=int(values["balls"]),
