@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -9,6 +10,9 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
+"""Where the real data (CWRU, HIT-SM records) is by default: beside the checkout."""
+DATA_ENV = "BEARING_ROS_DATA"
+"""Environment variable naming the real data's folder instead (``--data-dir`` wins over it)."""
 
 PRIVATE_DIRS = {
     "HOME": "home",
@@ -60,10 +64,24 @@ def ros_nodes(tmp_path):
         yield nodes
 
 
+def pytest_addoption(parser) -> None:
+    parser.addoption("--data-dir", type=Path, default=None, metavar="DIR",
+                     help=f"folder of the real data (cwru/ ...; default ${DATA_ENV}, else "
+                          f"{SHARED_DATA})")
+
+
+@pytest.fixture(scope="session")
+def data_dir(request) -> Path:
+    """The real data's folder: ``--data-dir``, else ``$BEARING_ROS_DATA``, else
+    :data:`SHARED_DATA`."""
+    given = request.config.getoption("--data-dir") or os.environ.get(DATA_ENV)
+    return Path(given).expanduser().absolute() if given else SHARED_DATA
+
+
 @pytest.fixture
-def cwru_dir() -> Path:
-    """The CWRU records shipped beside the repository; skips when they are absent."""
-    path = SHARED_DATA / "cwru"
+def cwru_dir(data_dir) -> Path:
+    """The CWRU records of :func:`data_dir`; skips when they are absent."""
+    path = data_dir / "cwru"
     if not path.is_dir():
         pytest.skip(f"CWRU data not found at {path}")
     return path

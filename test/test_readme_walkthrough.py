@@ -66,15 +66,20 @@ def test_readme_simulate_then_analyze(tmp_path: Path) -> None:
     assert "fault      outer" in analyze.stdout
 
 
-def test_readme_cwru_example() -> None:
+def test_readme_cwru_example(data_dir, tmp_path) -> None:
+    """Run where ``../shared/data`` is the data (``--data-dir``, ``$BEARING_ROS_DATA``)."""
     assert CWRU_EXAMPLE in docs_text("monitor.md")
-    record = (REPO / "../shared/data/cwru/cwru_130_OR007at6_0_DE.npy").resolve()
+    cwd = tmp_path / "clone"
+    cwd.mkdir()
+    (tmp_path / "shared").mkdir()
+    (tmp_path / "shared" / "data").symlink_to(data_dir)
+    record = data_dir / "cwru" / "cwru_130_OR007at6_0_DE.npy"
     if not record.is_file():
-        missing = bearing_ros(CWRU_EXAMPLE, REPO)
+        missing = bearing_ros(CWRU_EXAMPLE, cwd)
         assert missing.returncode == 2 and "cwru_130_OR007at6_0_DE.npy: no such file" in \
             missing.stderr, missing.stderr
         pytest.skip(f"CWRU record 130 not found at {record} (docs/monitor.md: Real data says "
                     "where to fetch it); analyze said so in one line")
-    result = bearing_ros(CWRU_EXAMPLE, REPO)
+    result = bearing_ros(CWRU_EXAMPLE, cwd)
     assert result.returncode == 0, result.stderr
     assert '"fault": "outer"' in result.stdout
