@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -99,6 +99,11 @@ class Settings:
     config: DiagnosticsConfig
     unit: str = "m/s^2"
     """The samples' unit: m/s^2, or what raw samples are (``full scale (16-bit PCM)``)."""
+    origin: dict[str, str] = field(default_factory=dict, compare=False)
+    """Where a fact neither the file stated nor the user gave came from, by name (``bearing``,
+    ``rpm``, ``load_n``, ``noise_rms``, ``defect_width_mm``, ``defect_depth_mm``):
+    :data:`DEFAULTED`, or what it was inferred from (``the speed channel's mean``); the report
+    marks them."""
 
     def facts(self) -> StreamFacts:
         return StreamFacts(self.fs_hz, self.bearing, self.rpm, self.load_n, self.noise_rms,
@@ -163,8 +168,14 @@ def resolve(options: Options, stated: Stated, path: Path) -> Stated:
     return Stated(units=units, bearing=bearing, **values)
 
 
-def settings_from(options: Options, path: Path, facts: Stated) -> Settings:
-    """Defaults for what the rule left open, and the range checks.
+DEFAULTED = "default"
+"""The :attr:`Settings.origin` of a fact that took the model's default."""
+
+
+def settings_from(options: Options, path: Path, facts: Stated,
+                  origin: dict[str, str] | None = None) -> Settings:
+    """Defaults for what the rule left open (named in the settings' ``origin``, with the
+    facts ``origin`` says were inferred), and the range checks.
 
     Raises:
         ValueError: naming the file when it does not give what the analysis needs.
@@ -187,9 +198,14 @@ def settings_from(options: Options, path: Path, facts: Stated) -> Settings:
     for name, value in (("load_n", load), ("defect_width_mm", width),
                         ("defect_depth_mm", depth), ("noise_rms", noise)):
         LIMITS[name].check(name, value)
+    origin = dict(origin or {})
+    origin.update({name: DEFAULTED for name in ("bearing", "load_n", "noise_rms",
+                                                "defect_width_mm", "defect_depth_mm")
+                   if getattr(facts, name) is None})
     return Settings(facts.bearing or get_bearing(DEFAULT_BEARING), fs,
                     ANALYSED_RPM.check(f"{path}: the speed", facts.rpm), load, noise, width, depth,
-                    CHANNELS.index(options.channel), DiagnosticsConfig(band_hz=band))
+                    CHANNELS.index(options.channel), DiagnosticsConfig(band_hz=band),
+                    origin=origin)
 
 
 def stated_by_record(meta: dict[str, Any], fs_hz: float | None, units: str | None,
@@ -241,9 +257,11 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator, *,
     record = read_record(path)
     stated = stated_by_record(record.meta, record.fs_hz, record.units, path)
     facts = resolve(options, stated, path)
+    origin = {}
     if facts.rpm is None and record.speed_rpm is not None:  # the speed channel gives it
         facts = replace(facts, rpm=float(np.mean(record.speed_rpm)))
-    s = settings_from(options, path, facts)
+        origin["rpm"] = "the speed channel's mean"
+    s = settings_from(options, path, facts, origin)
     unscaled = bool(record.raw) and options.scale is None and facts.units is None
     scale = 1.0 if options.scale is None else options.scale
     x = to_si(select_channel(record, options.channel, path), facts.units, scale, path) \
@@ -353,12 +371,12 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                        use_model=options.use_model,
                        config=DiagnosticsConfig(band_hz=options.band_hz), rig=options.rig)
     no_meta = Stated(units="m/s^2")  # the stream's unit, by its format
-    fallback = None
+    fallback = None  # the facts without metadata, with what took a default
     if options.fs_hz is not None and options.rpm is not None:
-        fallback = settings_from(options, path, resolve(options, no_meta, path)).facts()
+        fallback = settings_from(options, path, resolve(options, no_meta, path))
     gain = (1.0 if options.scale is None else options.scale) \
         * UNITS[resolve(options, no_meta, path).units]
-    core = StreamMonitor(settings, calibrator, fallback=fallback)
+    core = StreamMonitor(settings, calibrator, fallback=fallback and fallback.facts())
     core.baseline = baseline
 
     def mark(text: str | None) -> str | None:
@@ -427,7 +445,8 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                          + "; ".join([core.status().message, *events.notices]) + ")")
     f = updates[-1].facts
     last = Settings(f.bearing, f.fs_hz, f.rpm, f.load_n, f.noise_rms, f.defect_width_mm,
-                    f.defect_depth_mm, settings.channel, settings.config)
+                    f.defect_depth_mm, settings.channel, settings.config,
+                    origin=fallback.origin if fallback and f.source == "options" else {})
     x = np.concatenate(list(tail))[-_window(core):]
     notices = events.notices + ([log.damage_note] if log.damage_note else [])
     return LogAnalysis(updates, dict(core.counters), notices, x, last, metas,

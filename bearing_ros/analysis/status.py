@@ -144,12 +144,18 @@ class Events:
         return self
 
 
+def clearance_text(report: HealthReport, before_class: str = " ") -> str:
+    """``clearance 20.3 um [12.1, 28.0] CN`` (``before_class`` before the ISO class), or ``no
+    clearance estimate`` (never a NaN)."""
+    if not math.isfinite(report.clearance_um):
+        return "no clearance estimate"
+    return (f"clearance {report.clearance_um:.1f} um [{report.clearance_um_low:.1f}, "
+            f"{report.clearance_um_high:.1f}]{before_class}{report.iso_class}")
+
+
 def summary(level: str, report: HealthReport, note: str) -> str:
     """One line: the level, the fault, the clearance, the reasons."""
-    clearance = ("no clearance" if not math.isfinite(report.clearance_um)
-                 else f"clearance {report.clearance_um:.1f} um "
-                      f"[{report.clearance_um_low:.1f}, {report.clearance_um_high:.1f}] "
-                      f"{report.iso_class}")
     reasons = ([note] if note else []) + list(report.reasons)
-    return (f"{level}: fault {report.fault} ({report.fault_confidence:.2f}), {clearance}"
+    return (f"{level}: fault {report.fault} ({report.fault_confidence:.2f}), "
+            f"{clearance_text(report)}"
             + (f"; {'; '.join(reasons)}" if reasons else ""))

@@ -95,20 +95,47 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def origin_mark(settings: Settings, name: str) -> str:
+    """`` (default: not in the file)`` for a fact that took the model's default, `` (WHERE)``
+    for one inferred, ``""`` for one the file stated or the user gave."""
+    from ..analysis.offline import DEFAULTED
+
+    origin = settings.origin.get(name)
+    if origin is None:
+        return ""
+    return " (default: not in the file)" if origin == DEFAULTED else f" ({origin})"
+
+
+def speed_line(report: HealthReport, settings: Settings, tracked: bool) -> str:
+    """The speed the lines were judged at, and where it came from."""
+    rpm = report.features["shaft_hz_measured"] * 60
+    if tracked:
+        return f"speed      {rpm:.1f} rpm, the speed channel's mean (lines over shaft angle)"
+    if math.isclose(rpm, settings.rpm, rel_tol=1e-9):
+        return f"speed      {rpm:.1f} rpm as stated (no fault line stands out to refine it)"
+    return f"speed      {rpm:.1f} rpm from the fault lines"
+
+
 def text_report(report: HealthReport, settings: Settings, analysis: Analysis | None) -> str:
     from ..analysis.decision import FAULT_FAMILY
+    from ..analysis.status import clearance_text
 
     f = report.features
     tracked = analysis is not None and analysis.order_tracked
-    speed = "mean of the speed channel" if tracked else "measured shaft"
+    s, mark = settings, lambda name: origin_mark(settings, name)
+    spall = (f"spall {s.defect_width_mm:g} x {s.defect_depth_mm:g} mm{mark('defect_width_mm')}"
+             if mark("defect_width_mm") == mark("defect_depth_mm") else
+             f"spall width {s.defect_width_mm:g} mm{mark('defect_width_mm')}, depth "
+             f"{s.defect_depth_mm:g} mm{mark('defect_depth_mm')}")
     lines = [
-        f"bearing {settings.bearing.name} at {settings.rpm:g} rpm ({speed} "
-        f"{f['shaft_hz_measured'] * 60:.1f} rpm), {settings.load_n:g} N, fs {settings.fs_hz:g} Hz",
+        f"bearing {s.bearing.name}{mark('bearing')}, {s.rpm:g} rpm{mark('rpm')}, "
+        f"{s.load_n:g} N{mark('load_n')}, fs {s.fs_hz:g} Hz",
+        f"assumed    noise {s.noise_rms:g} m/s^2 RMS{mark('noise_rms')}, {spall}",
+        speed_line(report, settings, tracked),
         f"fault      {report.fault} (confidence {report.fault_confidence:.2f}; lines alone: "
         f"{report.line_fault})",
-        (f"clearance  {report.clearance_um:.1f} um [{report.clearance_um_low:.1f}, "
-         f"{report.clearance_um_high:.1f}], ISO {report.iso_class}"
-         if math.isfinite(report.clearance_um) else "clearance  no estimate"),
+        "clearance  " + (clearance_text(report, ", ISO ").removeprefix("clearance ")
+                         if math.isfinite(report.clearance_um) else "no estimate"),
         *([f"spall      {report.spall_width_mm:.2f} mm [{report.spall_width_mm_low:.2f}, "
            f"{report.spall_width_mm_high:.2f}] (estimated with the clearance)"]
           if math.isfinite(report.spall_width_mm) else []),
@@ -127,6 +154,9 @@ def text_report(report: HealthReport, settings: Settings, analysis: Analysis | N
                  "bsf2"):
         marker = " <" if name in FAULT_FAMILY.values() else ""
         lines.append(f"  {name:<9} {f[name + '_amp']:16.4g} {f[name + '_ratio']:9.1f}{marker}")
+    lines.append("  < names a fault family ("
+                 + ", ".join(f"{fault} {line}" for fault, line in FAULT_FAMILY.items())
+                 + "); ratio: amplitude over the local background")
     return "\n".join(lines)
 
 

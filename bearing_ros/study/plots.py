@@ -11,6 +11,7 @@ from ..analysis.diagnostics import Analysis
 from ..analysis.spectra import amplitude_spectrum
 from ..analysis.estimator import HealthReport
 from ..analysis.offline import Settings
+from ..analysis.status import clearance_text
 from ..physics.bearing import fault_frequencies
 
 
@@ -51,8 +52,7 @@ def report_figure(path: Path, x: np.ndarray, settings: Settings, report: HealthR
     unit = "m/s$^2$" if settings.unit == "m/s^2" else settings.unit
     axes[0].set(xlabel="time (s)", ylabel=f"acceleration ({unit})",
                 title=f"{settings.bearing.name}: fault {report.fault} "
-                      f"({report.fault_confidence:.2f}), clearance {report.clearance_um:.1f} um "
-                      f"[{report.clearance_um_low:.1f}, {report.clearance_um_high:.1f}], "
+                      f"({report.fault_confidence:.2f}), {clearance_text(report)}, "
                       f"{report.health}")
     axes[1].semilogy(spectrum.freqs_hz, spectrum.amplitude, lw=0.6)
     axes[1].axvspan(report.features["band_low_hz"], report.features["band_high_hz"], alpha=0.15,
@@ -72,7 +72,7 @@ def report_figure(path: Path, x: np.ndarray, settings: Settings, report: HealthR
                 axes[2].axvline(h * f0, color=color, lw=0.8, ls="--",
                                 label=name if h == 1 else None)
     axes[2].set(xlabel="frequency (Hz)", ylabel=f"squared envelope ({unit})$^2$",
-                title="squared envelope spectrum (fault frequencies at the measured speed)")
+                title="squared envelope spectrum (fault frequencies at the speed the lines give)")
     axes[2].legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     save_figure(fig, path, "--plot")
