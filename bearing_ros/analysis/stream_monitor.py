@@ -31,7 +31,9 @@ when the last windows agree, or the clearance's interval is sure of it.
 **The status** (:meth:`StreamMonitor.status`): the last update's level while updates keep
 coming; STALE with the reason when none came when due: no data (no chunk for a chunk's length
 plus a hop), machine stopped (rpm 0), constant samples (a dead sensor: no window is judged across
-them), the analysis busy (calibrating a new operating point), a window still filling after a
+them), calibrating a new operating point (with its progress: the calibrator's
+:class:`~bearing_ros.analysis.calibration.CalibrationProgress`, curve and run, in the message
+and in ``calibration_*`` values), the analysis otherwise busy, a window still filling after a
 restart, or a stream the analysis cannot take.
 
 **Events are returned** (:class:`~bearing_ros.analysis.status.Events`). Every call that takes
@@ -473,6 +475,9 @@ class StreamMonitor:
         values = {"stale_reason": kind, **counters}
         if last is not None:
             values["last_end_sample"] = str(last.end_sample)
+        progress = self.calibrator.progress
+        if kind == "calibrating" and progress is not None:
+            values.update(progress.values())
         return Status(STALE, reason, values, (STALE, kind))
 
     def _stale_reason(self, now: float, arrived: float | None, silent: bool) -> tuple[str, str]:
@@ -480,7 +485,9 @@ class StreamMonitor:
             return "waiting", "waiting for vibration data"
         if silent:
             return "silent", f"no vibration data for {now - arrived:.1f} s"
-        busy = self._busy_since
+        busy, progress = self._busy_since, self.calibrator.progress
+        if busy is not None and progress is not None:
+            return "calibrating", progress.describe()
         if busy is not None and now - busy > self.settings.hop_s:
             return "busy", (f"analysing: busy for {now - busy:.1f} s (a new operating point is "
                             "calibrated first)")

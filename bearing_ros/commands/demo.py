@@ -15,9 +15,13 @@ estimate after the change is relative to it, and keeps it beside the recording
 (:func:`baseline_path`, its ``baseline_file``) for the replay and the plot; ``--no-baseline``
 shows the estimate without one.
 
-The updates the monitor works off right after its first calibration (chunks queued meanwhile)
-are skipped with one line (:class:`Backlog`). Ctrl-C or SIGTERM stops the nodes the same way and
-still prints the summary, then exits 130 / 143.
+Before its first update the demo waits as long as the monitor makes progress (its calibration's
+steps, chunks analysed: :class:`Patience`), showing its status now and then
+(:class:`WaitingLines`), and gives up after ``--timeout-s`` without progress, naming what was
+running; the integrator's kernels are compiled before the nodes start
+(:func:`prepare_kernels`). The updates the monitor works off right after its first calibration
+(chunks queued meanwhile) are skipped with one line (:class:`Backlog`). Ctrl-C or SIGTERM stops
+the nodes the same way and still prints the summary, then exits 130 / 143.
 """
 
 from __future__ import annotations
@@ -32,11 +36,15 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..limits import Limit
 from ..nodes import init_client, loopback_env, owned_child
 from ..physics.model import CONDITIONS, Operating
 from .common import add_limited_argument
 
-STARTUP_TIMEOUT_S = 180.0
+PATIENCE = Limit("seconds the monitor may make no progress (no status change, no calibration "
+                 "step, no chunk analysed) before the demo gives up", 0.0, 86400.0, "s",
+                 low_open=True)
+PATIENCE_S = 180.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,7 +54,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Starts simulator, monitor and recorder as ROS 2 processes on loopback, "
                     "prints a line per health update, changes the clearance after --before-s "
                     "and stops --after-s later (about 35 s in all; the first run on a machine "
-                    "spends about 30 s more compiling and calibrating). Leaves the recording in "
+                    "compiles the integrator and calibrates the monitor first, a minute or more, "
+                    "several on a loaded machine, with its progress shown). Leaves the "
+                    "recording in "
                     "the working directory and prints the commands that look at, replay and plot "
                     "it. Ctrl-C stops it early with the same summary.")
     p.add_argument("--condition", choices=CONDITIONS, default="outer",
@@ -65,6 +75,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "fitted) and estimates relative to it")
     add_limited_argument(p, "noise_rms", 1.0, help_text="sensor noise, RMS")
     add_limited_argument(p, "seed", 1, help_text="noise seed (-1: fresh entropy)")
+    add_limited_argument(p, "timeout_s", PATIENCE_S, limit=PATIENCE,
+                         help_text=PATIENCE.description + ": the first calibration takes minutes "
+                         "on a loaded machine, and is waited for as long as it progresses")
     p.add_argument("-o", "--output", help="bag folder to record (default bearing_demo_<time> in "
                                           "the working directory), or a single file NAME.mcap")
     p.set_defaults(func=run)
@@ -135,6 +148,64 @@ class WaitingLines:
             return None
         self._shown[kind], self._last = now, message
         return f"demo: monitor: {message}"
+
+
+class Patience:
+    """Whether the monitor still makes progress before its first update (the demo waits as long
+    as it does): a new kind of status, a calibration step (``calibration_progress``, curves
+    done), a chunk analysed (``chunks``). A message that only counts seconds is no progress.
+
+    Args:
+        timeout_s: how long nothing may progress.
+        start_s: monotonic s the monitor was started.
+    """
+
+    def __init__(self, timeout_s: float, start_s: float) -> None:
+        self.timeout_s = timeout_s
+        self._since = start_s
+        self._token: tuple[str, ...] | None = None
+        self._message = ""
+
+    def see(self, now: float, kind: str, values: dict[str, str], message: str) -> None:
+        """A STALE status of the monitor at ``now``."""
+        token = (kind, *(values.get(k, "") for k in ("calibrating", "calibration_curves_done",
+                                                     "calibration_progress", "chunks")))
+        if token != self._token:
+            self._token, self._since = token, now
+        self._message = message
+
+    def check(self, now: float) -> None:
+        """Raises ValueError naming what was running when nothing progressed for
+        ``timeout_s``."""
+        if now - self._since <= self.timeout_s:
+            return
+        if self._token is None:
+            raise ValueError(f"no status from the monitor within {self.timeout_s:g} s (it was "
+                             "starting: see its messages above; --timeout-s to wait longer)")
+        raise ValueError(f"the monitor made no progress for {self.timeout_s:g} s; its last "
+                         f"status: {self._message} (--timeout-s to wait longer)")
+
+
+def prepare_kernels() -> None:
+    """Compile the integrator's kernels into numba's cache (or load them), in a child, before
+    the nodes start: the first run of an install compiles for about a minute of CPU, which no
+    node could report progress on. Says so when it takes longer than a few seconds.
+
+    Raises:
+        ValueError: when compiling failed (the child's last line).
+    """
+    from ..physics.warm import kernel_process
+
+    child = kernel_process()
+    try:
+        child.wait(timeout=3.0)
+    except subprocess.TimeoutExpired:
+        print("demo: compiling the integrator (the first run of this install: about a minute "
+              "of CPU, several on a loaded machine; cached after)", flush=True)
+    _, err = child.communicate()
+    if child.returncode != 0:
+        raise ValueError("compiling the integrator failed: "
+                         + (err.strip().splitlines() or ["(no message)"])[-1])
 
 
 BACKLOG_LATENCY_S = 1.0
@@ -232,13 +303,14 @@ def run(args: argparse.Namespace) -> int:
     from ..nodes.common import latched_qos, reliable_qos
     from .param import call_service
 
+    prepare_kernels()
     children: dict[str, subprocess.Popen] = {}
     interrupted: KeyboardInterrupt | None = None
     init_client()
     try:
         node = rclpy.create_node("bearing_ros_demo")
         updates: list[tuple[float, dict[str, str]]] = []
-        stale: list[tuple[str, str]] = []  # (kind, message) of STALE statuses
+        stale: list[tuple[float, str, dict[str, str], str]] = []  # (when, kind, values, message)
         monitor_status = status_name("/monitor")
         meta: list[StreamMeta] = []
 
@@ -247,7 +319,8 @@ def run(args: argparse.Namespace) -> int:
                 if status.name == monitor_status:
                     values = _values(status)
                     if status.level == status.STALE:
-                        stale.append((values.get("stale_reason", ""), status.message))
+                        stale.append((time.monotonic(), values.get("stale_reason", ""), values,
+                                      status.message))
                     elif not updates or updates[-1][1].get("updates") != values.get("updates"):
                         updates.append((time.monotonic(), values))  # not a heartbeat
 
@@ -274,7 +347,8 @@ def run(args: argparse.Namespace) -> int:
                                       "-p", f"topics:=[{', '.join(recorded_topics())}]")
 
         start = time.monotonic()
-        shown, changed_at, first_at, baseline = 0, None, None, ""
+        shown, seen, changed_at, first_at, baseline = 0, 0, None, None, ""
+        patience = Patience(args.timeout_s, start)
         waiting = WaitingLines()
         backlog = Backlog()
         print(f"{'t_s':>6} {'set_um':>7} {'est_um':>9}  {'interval_um':<16}"
@@ -286,12 +360,14 @@ def run(args: argparse.Namespace) -> int:
                 raise ValueError(f"{', '.join(dead)} stopped unexpectedly (exit "
                                  f"{children[dead[0]].returncode}); see its messages above")
             now = time.monotonic()
-            if not updates and stale:
-                line = waiting.take(now, *stale[-1])
+            if not updates:
+                for stamp, kind, values, message in stale[seen:]:
+                    patience.see(stamp, kind, values, message)
+                seen = len(stale)
+                line = waiting.take(now, stale[-1][1], stale[-1][3]) if stale else None
                 if line:
                     print(line, flush=True)
-            if not updates and now - start > STARTUP_TIMEOUT_S:
-                raise ValueError(f"no health update within {STARTUP_TIMEOUT_S:g} s")
+                patience.check(now)
             for stamp, values in updates[shown:]:
                 if values.get("baseline", "") != baseline:  # set (or refused: the monitor says)
                     baseline = values.get("baseline", "")

@@ -69,7 +69,7 @@ from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
 from ..analysis.calibration.store import open_store
-from ..analysis.status import STALE, Events, Update, status_name
+from ..analysis.status import STALE, Events, Status, Update, status_name
 from ..analysis.stream_facts import MonitorSettings, StreamFacts
 from ..analysis.stream_monitor import StreamMonitor
 from ..cache import MEMORY_ONLY
@@ -86,6 +86,9 @@ from .stream_specs import FS_SPEC, NOISE_SPEC
 
 HEARTBEAT_S = 1.0
 """Longest time between two statuses, s."""
+CONSOLE_PROGRESS_S = 15.0
+"""While calibrating, the console gets a progress line at every curve done and at least this
+often, s."""
 SHUTDOWN_WAIT_S = 2.0
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,
           "ERROR": DiagnosticStatus.ERROR, STALE: DiagnosticStatus.STALE}
@@ -151,7 +154,8 @@ class MonitorNode(Node, StoppableNode):
         settings = MonitorSettings(p["window_s"], p["hop_s"], CHANNELS.index(p["channel"]),
                                    p["max_chunk_s"], p["hysteresis_updates"],
                                    rig=load_rig_file(p["structure_file"]))
-        self._core = StreamMonitor(settings, Calibrator(store=open_store(p["calibration_cache"])),
+        store = open_store(p["calibration_cache"])
+        self._core = StreamMonitor(settings, Calibrator(store=store),
                                    fallback=fallback, use_stream_meta=p["use_stream_meta"])
         self._baseline_file = Path(p["baseline_file"]) if p["baseline_file"] else None
         self._kept = self._load_baseline()
@@ -186,6 +190,16 @@ class MonitorNode(Node, StoppableNode):
             self._queue.put(("baseline", p["baseline"]))
         self._thread = threading.Thread(target=self._work, name="monitor", daemon=True)
         self._thread.start()
+        self._logged_level: str | None = None  # the console's: level changes
+        self._logged_step: tuple[str, str] | None = None  # and calibration progress
+        self._logged_at = -np.inf
+        self._calibrating_since: float | None = None
+        where = getattr(store, "directory", None)
+        self.get_logger().info(
+            f"monitoring {self.resolve_topic_name(VIBRATION_TOPIC)} (window "
+            f"{settings.window_s:g} s, hop {settings.hop_s:g} s): status '{self._name}' on "
+            f"/diagnostics, health/* topics; calibration curves "
+            + (f"cached in {where}" if where else "in memory only"))
 
     # --- the baseline file ------------------------------------------------------------------------
 
@@ -268,10 +282,39 @@ class MonitorNode(Node, StoppableNode):
 
     def _heartbeat(self) -> None:
         status = self._core.status()
+        self._log_calibration(status)
         if status.update is not None and status.update is not self._published:
             return  # the worker publishes it next (with its latency): no repeat before that
         if status.key != self._sent_key or time.monotonic() - self._sent_at >= HEARTBEAT_S:
             self._send(status.level, status.message, status.values, status.key)
+
+    def _log_calibration(self, status: Status) -> None:
+        """The calibration on the console: its start, each curve done, a line at least every
+        :data:`CONSOLE_PROGRESS_S` (its end: :meth:`_log_update`)."""
+        if status.values.get("stale_reason") != "calibrating":
+            return
+        now = time.monotonic()
+        step = (status.values["calibrating"], status.values["calibration_curves_done"])
+        if self._calibrating_since is None:
+            self._calibrating_since = now
+        if step != self._logged_step or now - self._logged_at >= CONSOLE_PROGRESS_S:
+            self._logged_step, self._logged_at = step, now
+            self.get_logger().info(status.message)
+
+    def _log_update(self, update: Update) -> None:
+        """The end of a calibration, and every change of the published level, on the
+        console."""
+        since = self._calibrating_since
+        if since is not None:
+            self._calibrating_since = self._logged_step = None
+            self.get_logger().info(f"calibrated in {time.monotonic() - since:.0f} s; first "
+                                   f"update: {update.message}")
+        if update.level != self._logged_level:
+            log = self.get_logger().info if update.level == "OK" else \
+                self.get_logger().warning
+            log(f"health {self._logged_level or 'none yet'} -> {update.level}: "
+                f"{update.message}")
+            self._logged_level = update.level
 
     # --- worker thread: the core ------------------------------------------------------------------
 
@@ -309,6 +352,7 @@ class MonitorNode(Node, StoppableNode):
         values["latency_ms"] = repr(latency_ms)
         self._send(update.level, update.message, values, (update.level, ""))
         self._published = update  # sent: the heartbeat may repeat it from now on
+        self._log_update(update)
         numeric = dict(update.numeric_values(), latency_ms=latency_ms)
         names = list(numeric)
         self._indicator_pub.publish(Float64MultiArray(

@@ -34,7 +34,8 @@ def case_seed(seed: int | None, case: int) -> int | None:
 
 def simulate_batch(models: Sequence[Model], duration_s: float, fs_hz: float = 25600.0, *,
                    settle_s: float = 0.0, noise_rms: float = 0.0, seed: int | None = None,
-                   cage_slip: float = 0.0) -> np.ndarray:
+                   cage_slip: float = 0.0,
+                   progress: Callable[[float], None] | None = None) -> np.ndarray:
     """Many cases at once, (n_cases, 2, n), spread over all cores.
 
     Case k equals ``simulate(models[k], duration_s, fs_hz, settle_s=settle_s,
@@ -43,6 +44,8 @@ def simulate_batch(models: Sequence[Model], duration_s: float, fs_hz: float = 25
     bearing and speed included: they are grouped internally by ball count and speed, each group
     integrated in lock-step blocks vectorised over its cases (see the module docstring); with
     ``cage_slip`` every case has its own ball angles and runs alone. All on all cores.
+    ``progress``, when given, is called after every block of :data:`BATCH_BLOCK_S` with the
+    fraction of the simulated time (settling included) done, 0-1.
 
     Raises:
         ValueError: for an empty ``models`` or bad arguments.
@@ -59,9 +62,13 @@ def simulate_batch(models: Sequence[Model], duration_s: float, fs_hz: float = 25
     settle = sample_count("settle_s", settle_s, fs)
     for start in range(0, settle, block):
         _next_batch(sims, min(block, settle - start))
+        if progress is not None:
+            progress(min(start + block, settle) / (settle + n))
     for start in range(0, n, block):
         stop = min(start + block, n)
         out[:, :, start:stop] = _next_batch(sims, stop - start)
+        if progress is not None:
+            progress((settle + stop) / (settle + n))
     return out
 
 

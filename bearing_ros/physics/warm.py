@@ -36,8 +36,16 @@ def cache_kernels() -> None:
     Raises:
         RuntimeError: when the child process fails (its stderr in the message).
     """
-    done = subprocess.run([sys.executable, "-c",
-                           "from bearing_ros.physics.warm import exercise; exercise()"],
-                          capture_output=True, text=True)
-    if done.returncode != 0:
-        raise RuntimeError(f"compiling the kernels failed: {done.stderr.strip()[-2000:]}")
+    child = kernel_process()
+    _, err = child.communicate()
+    if child.returncode != 0:
+        raise RuntimeError(f"compiling the kernels failed: {err.strip()[-2000:]}")
+
+
+def kernel_process() -> subprocess.Popen:
+    """A child process that runs :func:`exercise` (its stderr piped, as text): the kernels
+    compiled into numba's on-disk cache, or found there."""
+    return subprocess.Popen([sys.executable, "-c",
+                             "from bearing_ros.physics.warm import exercise; exercise()"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)

@@ -63,7 +63,7 @@ versions of NumPy, SciPy and numba, so a code change never reuses a stale curve.
 - :mod:`~.surface`: :class:`Surface`, :data:`WIDTH_STEP_MM`;
 - :mod:`~.simulate`: :func:`simulate_windows`, :func:`make_curve`, :data:`NUISANCE_WINDOWS`,
   :func:`window_indicators`, :func:`record_indicators`;
-- :mod:`~.calibrator`: :class:`Calibrator`, :data:`RECENT_KEYS`.
+- :mod:`~.calibrator`: :class:`Calibrator`, :class:`CalibrationProgress`, :data:`RECENT_KEYS`.
 
 The names above (the stores' aside) are re-exported here for the rest of the package
 (``from bearing_ros.analysis.calibration import Calibrator``); the modules of this package import
@@ -71,7 +71,7 @@ each other directly.
 """
 
 from .baseline import WIDTH_SHRINK_MM, Baseline, baseline_point_key
-from .calibrator import RECENT_KEYS, Calibrator
+from .calibrator import RECENT_KEYS, CalibrationProgress, Calibrator
 from .curve import POOL_NODES, SIGMA_FLOOR, Curve, indicator_vector
 from .key import CURVE_MODULES, calibration_key, source_files, source_hash
 from .settings import (CLEARANCE_INDICATORS, EXACT_RIG, GAIN_PRIOR, MIN_WIDTH_MM, NUISANCES,
@@ -83,7 +83,8 @@ from .surface import WIDTH_STEP_MM, Surface
 __all__ = ["CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "GAIN_PRIOR", "MIN_WIDTH_MM",
            "NUISANCES", "NUISANCE_WINDOWS", "POOL_NODES", "RECENT_KEYS", "SIGMA_FLOOR",
            "WIDTH_OFFSETS_MM", "WIDTH_SHRINK_MM", "WIDTH_STEP_MM", "Baseline",
-           "CalibrationSettings", "Calibrator", "Curve", "Nuisance", "OperatingPoint", "Surface",
+           "CalibrationProgress", "CalibrationSettings", "Calibrator", "Curve", "Nuisance",
+           "OperatingPoint", "Surface",
            "baseline_point_key", "calibration_key", "indicator_vector", "make_curve",
            "record_indicators", "simulate_windows", "source_files", "source_hash",
            "window_indicators"]

@@ -9,6 +9,7 @@ indicators of a rig's window or record as the calibration sees them.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -24,9 +25,11 @@ NUISANCE_WINDOWS = 2
 
 
 def simulate_windows(point: OperatingPoint, condition: str, settings: CalibrationSettings,
-                     windows: int | None = None) -> np.ndarray:
+                     windows: int | None = None,
+                     progress: Callable[[float], None] | None = None) -> np.ndarray:
     """Indicator vectors (clearances, windows, k) from one batch simulation (``windows``:
-    default the settings')."""
+    default the settings'; ``progress``: called with the fraction simulated, 0-1, as
+    :func:`~bearing_ros.physics.batch.simulate_batch` calls it)."""
     from ...physics.batch import simulate_batch
 
     windows = settings.windows if windows is None else windows
@@ -34,7 +37,8 @@ def simulate_windows(point: OperatingPoint, condition: str, settings: Calibratio
               for c in settings.clearances_um]
     duration = point.window_s * windows
     signals = simulate_batch(models, duration, point.fs_hz, settle_s=settings.settle_s,
-                             noise_rms=point.noise_rms, seed=settings.seed)[:, point.channel]
+                             noise_rms=point.noise_rms, seed=settings.seed,
+                             progress=progress)[:, point.channel]
     n_win = int(round(point.window_s * point.fs_hz))
     out = np.empty((len(models), windows, len(CLEARANCE_INDICATORS)))
     for i, x in enumerate(signals):
@@ -44,20 +48,30 @@ def simulate_windows(point: OperatingPoint, condition: str, settings: Calibratio
     return out
 
 
-def make_curve(point: OperatingPoint, condition: str, settings: CalibrationSettings) -> Curve:
+RunProgress = Callable[[int, int, float], None]
+"""Called as a curve is simulated: (runs done, runs in all, fraction of the run under way)."""
+
+
+def make_curve(point: OperatingPoint, condition: str, settings: CalibrationSettings,
+               progress: RunProgress | None = None) -> Curve:
     """Simulate a curve: the nominal runs, then one stepped run per nuisance (see the package
-    docstring)."""
-    windows = simulate_windows(point, condition, settings)
+    docstring); ``progress`` is told how far it is (:data:`RunProgress`) after every block the
+    integrator runs."""
+    steps = [(n, up, n.stepped(point, up)) for n in settings.nuisances for up in (True, False)]
+    steps = [(n, up, stepped) for n, up, stepped in steps if stepped != point]
+
+    def run(index: int) -> Callable[[float], None] | None:
+        return None if progress is None else \
+            (lambda fraction: progress(index, 1 + len(steps), fraction))
+
+    windows = simulate_windows(point, condition, settings, progress=run(0))
     head = min(NUISANCE_WINDOWS, settings.windows)
     base = windows[:, :head].mean(axis=1)
     columns, names = [], []
-    for n in settings.nuisances:
-        for up in (True, False):
-            stepped = n.stepped(point, up)
-            if stepped != point:
-                columns.append((simulate_windows(stepped, condition, settings, head)
-                                .mean(axis=1) - base) / n.sigmas)
-                names.append(f"{n.name}{'+' if up else '-'}")
+    for index, (n, up, stepped) in enumerate(steps, 1):
+        columns.append((simulate_windows(stepped, condition, settings, head, run(index))
+                        .mean(axis=1) - base) / n.sigmas)
+        names.append(f"{n.name}{'+' if up else '-'}")
     jac = np.stack(columns, axis=2) if columns else None
     return Curve.from_windows(condition, settings.clearances_um, windows, settings.fine_step_um,
                               jac, tuple(names), math.nan if settings.gain_prior is None
