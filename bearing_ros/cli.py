@@ -33,8 +33,8 @@ from typing import NoReturn
 from .errors import (EXIT_BROKEN_PIPE, EXIT_ERROR, expected, one_line, raise_terminated,
                      stop_status)
 
-COMMANDS = ("info", "run", "param", "simulate", "bench", "analyze", "bench_monitor", "demo",
-            "bench_pairs", "sweep", "log", "bench_recorder", "dataset")
+COMMANDS = ("info", "run", "param", "watch", "simulate", "bench", "analyze", "bench_monitor",
+            "demo", "bench_pairs", "sweep", "log", "bench_recorder", "dataset")
 
 
 class Parser(argparse.ArgumentParser):

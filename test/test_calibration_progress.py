@@ -89,8 +89,9 @@ def test_an_aborted_calibration_keeps_the_curves_it_finished(tmp_path) -> None:
     store = DiskStore(tmp_path)
     folder = tmp_path / "calibration"
     child = subprocess.Popen([sys.executable, "-c", ABORT, str(tmp_path)],
-                             cwd=Path(__file__).parent, env=dict(os.environ, PYTHONPATH=str(
-                                 Path(__file__).parent)))
+                             cwd=Path(__file__).parent, env=dict(os.environ, PYTHONPATH=(
+                                 os.pathsep.join(filter(None, (str(Path(__file__).parent),
+                                                               os.environ.get("PYTHONPATH")))))))
     try:
         deadline = time.monotonic() + 300
         while not list(folder.glob("*.npz")) and time.monotonic() < deadline:

@@ -11,8 +11,8 @@ import pytest
 
 from bearing_ros import cli
 
-COMMANDS = ("info", "run", "param", "simulate", "bench", "analyze", "bench-monitor", "demo",
-            "bench-pairs", "sweep", "log", "bench-recorder")
+COMMANDS = ("info", "run", "param", "watch", "simulate", "bench", "analyze", "bench-monitor",
+            "demo", "bench-pairs", "sweep", "log", "bench-recorder")
 
 
 def help_of(capsys, *argv: str) -> str:

@@ -1,0 +1,123 @@
+"""``bearing-ros watch`` over DDS: a simulator + monitor pair in a namespace, watched piped and
+on a terminal (issue 24: run as separate nodes the monitor printed nothing and nothing in the
+package showed its health). The monitor's console log is checked here too: its start, its
+calibration with progress, its end and the level it reached.
+
+The monitor calibrates cold (the session's cache): minutes under load."""
+
+from __future__ import annotations
+
+import os
+import pty
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+from bearing_ros.analysis.status import status_name
+from bearing_ros.nodes.common import reliable_qos
+
+from rosproc import Probe, use_domain
+
+pytestmark = pytest.mark.ros
+
+NAMESPACE = "/w1"
+UPDATES = 6
+SHOWN_WITHIN_S = 2.0
+
+
+class Output:
+    """The lines a child prints, each with its arrival time (a reader thread)."""
+
+    def __init__(self, fd: int) -> None:
+        self.lines: list[tuple[float, str]] = []
+        self.raw = bytearray()
+        self._fd = fd
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        pending = b""
+        while True:
+            try:
+                data = os.read(self._fd, 65536)
+            except OSError:  # the pty closed
+                return
+            if not data:
+                return
+            now = time.monotonic()
+            self.raw += data
+            pending += data
+            *done, pending = pending.split(b"\n")
+            self.lines += [(now, line.decode(errors="replace")) for line in done]
+
+    def join(self) -> None:
+        self._thread.join(timeout=10)
+
+
+def watch(*args: str, stdout: int) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "bearing_ros.cli", "watch", *args],
+                            stdin=subprocess.DEVNULL, stdout=stdout, stderr=subprocess.PIPE,
+                            env=dict(os.environ))
+
+
+def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> None:
+    use_domain()
+    arrivals: dict[str, float] = {}  # update number -> when the probe got it
+    name = status_name(f"{NAMESPACE}/monitor")
+
+    def on_diag(msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            if s.name == name and s.level != DiagnosticStatus.STALE:
+                values = {kv.key: kv.value for kv in s.values}
+                arrivals.setdefault(values["updates"], time.monotonic())
+
+    read_fd, write_fd = os.pipe()
+    piped = watch(NAMESPACE, stdout=write_fd)
+    os.close(write_fd)
+    lines = Output(read_fd)
+    master, slave = pty.openpty()
+    tty = watch(stdout=slave)
+    os.close(slave)
+    screen = Output(master)
+    with Probe("watch_probe") as probe:
+        probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag,
+                                       reliable_qos(100))
+        ns = ("-r", f"__ns:={NAMESPACE}")
+        monitor = ros_nodes.start("monitor", *ns)
+        ros_nodes.start("simulator", *ns, "-p", "condition:=outer", "-p", "seed:=3")
+        probe.spin_until(lambda: len(arrivals) >= UPDATES, 1800, f"{UPDATES} updates")
+        time.sleep(SHOWN_WITHIN_S)
+        for child in (piped, tty):
+            child.send_signal(signal.SIGINT)
+        assert piped.wait(timeout=15) == 0, piped.stderr.read()
+        assert tty.wait(timeout=15) == 0, tty.stderr.read()
+    lines.join()
+    screen.join()
+    shown = {}
+    for at, line in lines.lines:
+        if " update " in line:
+            shown.setdefault(line.rsplit(" update ", 1)[1], (at, line))
+    late = {k: round(shown[k][0] - t, 2) if k in shown else None for k, t in arrivals.items()
+            if t < time.monotonic() - SHOWN_WITHIN_S}
+    assert late and all(d is not None and d <= SHOWN_WITHIN_S for d in late.values()), \
+        (late, lines.lines[-20:])
+    first = shown[min(shown, key=int)][1]
+    assert f"{NAMESPACE}/monitor  " in first and " rpm, latency " in first, first
+    texts = [line for _, line in lines.lines]
+    assert any(f"{NAMESPACE}/monitor  STALE  calibrating normal curves for 6206" in t
+               for t in texts), texts[:20]
+    # on a terminal: rows redrawn in place
+    raw = screen.raw.decode(errors="replace")
+    assert raw.count("\x1b[J") >= 2 and re.search(r"\x1b\[\d+F", raw), raw[-500:]
+    assert f"{NAMESPACE}/monitor" in raw and " update " in raw
+    # the monitor's own console
+    log = monitor.output()
+    assert f"monitoring {NAMESPACE}/vibration" in log, log
+    assert "calibrating normal curves for 6206 at 1500 rpm, 1600 N: curve 1 of 1" in log, log
+    assert "calibrated in " in log and "health none yet -> " in log, log
