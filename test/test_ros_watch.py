@@ -85,18 +85,24 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
     tty = watch(stdout=slave)
     os.close(slave)
     screen = Output(master)
-    with Probe("watch_probe") as probe:
-        probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag,
-                                       reliable_qos(100))
-        ns = ("-r", f"__ns:={NAMESPACE}")
-        monitor = ros_nodes.start("monitor", *ns)
-        ros_nodes.start("simulator", *ns, "-p", "condition:=outer", "-p", "seed:=3")
-        probe.spin_until(lambda: len(arrivals) >= UPDATES, 1800, f"{UPDATES} updates")
-        time.sleep(SHOWN_WITHIN_S)
-        for child in (piped, tty):
-            child.send_signal(signal.SIGINT)
-        assert piped.wait(timeout=15) == 0, piped.stderr.read()
-        assert tty.wait(timeout=15) == 0, tty.stderr.read()
+    try:
+        with Probe("watch_probe") as probe:
+            probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag,
+                                           reliable_qos(100))
+            ns = ("-r", f"__ns:={NAMESPACE}")
+            monitor = ros_nodes.start("monitor", *ns)
+            ros_nodes.start("simulator", *ns, "-p", "condition:=outer", "-p", "seed:=3")
+            probe.spin_until(lambda: len(arrivals) >= UPDATES, 1800, f"{UPDATES} updates")
+            time.sleep(SHOWN_WITHIN_S)
+            for child in (piped, tty):
+                child.send_signal(signal.SIGINT)
+            assert piped.wait(timeout=15) == 0, piped.stderr.read()
+            assert tty.wait(timeout=15) == 0, tty.stderr.read()
+    finally:
+        for child in (piped, tty):  # never left running into later tests
+            if child.poll() is None:
+                child.kill()
+                child.wait()
     lines.join()
     screen.join()
     shown = {}

@@ -200,8 +200,9 @@ def prepare_kernels() -> None:
     try:
         child.wait(timeout=3.0)
     except subprocess.TimeoutExpired:
-        print("demo: compiling the integrator (the first run of this install: about a minute "
-              "of CPU, several on a loaded machine; cached after)", flush=True)
+        print("demo: loading the integrator's kernels (the first run of this install compiles "
+              "them: about a minute of CPU, several on a loaded machine; cached after)",
+              flush=True)
     _, err = child.communicate()
     if child.returncode != 0:
         raise ValueError("compiling the integrator failed: "

@@ -310,10 +310,11 @@ class MonitorNode(Node, StoppableNode):
             self.get_logger().info(f"calibrated in {time.monotonic() - since:.0f} s; first "
                                    f"update: {update.message}")
         if update.level != self._logged_level:
-            log = self.get_logger().info if update.level == "OK" else \
-                self.get_logger().warning
-            log(f"health {self._logged_level or 'none yet'} -> {update.level}: "
-                f"{update.message}")
+            line = f"health {self._logged_level or 'none yet'} -> {update.level}: {update.message}"
+            if update.level == "OK":  # (rclpy: one severity per call site)
+                self.get_logger().info(line)
+            else:
+                self.get_logger().warning(line)
             self._logged_level = update.level
 
     # --- worker thread: the core ------------------------------------------------------------------
