@@ -105,10 +105,10 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
                 child.wait()
     lines.join()
     screen.join()
-    shown = {}
+    shown = {}  # update number -> (when the watch printed it, the line)
     for at, line in lines.lines:
-        if " update " in line:
-            shown.setdefault(line.rsplit(" update ", 1)[1], (at, line))
+        if number := re.search(r", update (\d+)$", line):
+            shown.setdefault(number[1], (at, line))
     late = {k: round(shown[k][0] - t, 2) if k in shown else None for k, t in arrivals.items()
             if t < time.monotonic() - SHOWN_WITHIN_S}
     assert late and all(d is not None and d <= SHOWN_WITHIN_S for d in late.values()), \

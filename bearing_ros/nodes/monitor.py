@@ -19,8 +19,9 @@ shared with ``bearing-ros analyze``), and publishes what it gives:
     :data:`~bearing_ros.analysis.status.COUNTERS` and ``latency_ms`` (from the chunk's
     publication to this update). When no update comes when due, level STALE with the reason (no
     data, machine stopped, constant windows, calibrating, window filling, cannot analyse) within
-    two hops. A status goes out at every update, at every change of kind, and at least once a
-    second (a heartbeat).
+    two hops; while calibrating, with its progress (the message, ``calibration_*`` values:
+    :class:`~bearing_ros.analysis.calibration.CalibrationProgress`). A status goes out at every
+    update, at every change of kind, and at least once a second (a heartbeat).
 ``health/indicators`` (``std_msgs/Float64MultiArray``)
     The numeric values of each update in a fixed order; the one dimension's label lists the
     names, comma-separated.
@@ -31,6 +32,9 @@ shared with ``bearing-ros analyze``), and publishes what it gives:
     ``clearance_um`` (NaN: no estimate), its interval, ``fault_confidence``, ``rms``,
     ``kurtosis``, ``latency_ms``, per update; and ``health/level`` (0 OK, 1 WARN, 2 ERROR, 3
     STALE) with every status: for plots in Foxglove or PlotJuggler (``config/``'s layouts).
+
+The console (ROS's logger) has a line at start, the calibration's progress (each curve, at
+least every :data:`CONSOLE_PROGRESS_S`), its end, and every change of the published level.
 
 The stream's facts come from its metadata; the parameters ``fs_hz``, ``bearing`` (or
 ``bearing_file``), ``rpm``,
