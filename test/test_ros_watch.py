@@ -75,7 +75,7 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
         for s in msg.status:
             if s.name == name and s.level != DiagnosticStatus.STALE:
                 values = {kv.key: kv.value for kv in s.values}
-                arrivals.setdefault(values["updates"], time.monotonic())
+                arrivals.setdefault(str(int(float(values["updates"]))), time.monotonic())
 
     read_fd, write_fd = os.pipe()
     piped = watch(NAMESPACE, stdout=write_fd)

@@ -7,7 +7,7 @@ from bearing_ros.commands.watch import SILENT_S, Monitors, matches, node_of, row
 
 UPDATE = {"fault": "outer", "fault_confidence": "0.981", "clearance_um": "21.34",
           "clearance_um_low": "15.2", "clearance_um_high": "27.9", "iso_class": "CN",
-          "shaft_hz_measured": "25.06", "rpm": "1500.0", "latency_ms": "12.4", "updates": "7"}
+          "shaft_hz_measured": "25.06", "rpm": "1500.0", "latency_ms": "12.4", "updates": "7.0"}
 CALIBRATING = {"stale_reason": "calibrating", "calibrating": "outer curves for 6206 at 1500 rpm",
                "calibration_curves_done": "2", "calibration_progress": "0.3"}
 
@@ -40,7 +40,7 @@ def test_lines_come_per_update_not_per_heartbeat() -> None:
     assert monitors.take(name, "STALE", "calibrating ... curve 4 of 9", step, 2.0)
     assert "update 7" in monitors.take(name, "ERROR", "", UPDATE, 3.0)
     assert monitors.take(name, "ERROR", "", UPDATE, 4.0) is None  # the heartbeat's repeat
-    assert "update 8" in monitors.take(name, "ERROR", "", dict(UPDATE, updates="8"), 4.5)
+    assert "update 8" in monitors.take(name, "ERROR", "", dict(UPDATE, updates="8.0"), 4.5)
 
 
 def test_the_board_shows_every_monitor_and_the_silent_ones_stale() -> None:

@@ -91,7 +91,7 @@ def row(level: str, message: str, values: dict[str, str]) -> str:
                  if _num(values, "clearance_um") != "-" else "no clearance estimate")
     return (f"{level:<5}  {values.get('fault', '-')} ({_num(values, 'fault_confidence', '.2f')}), "
             f"{clearance}, {speed_rpm(values)} rpm, latency {_num(values, 'latency_ms', '.0f')} "
-            f"ms, update {values.get('updates', '-')}")
+            f"ms, update {_num(values, 'updates', '.0f')}")
 
 
 @dataclass
