@@ -46,7 +46,6 @@ setup(
     name=PACKAGE,
     version="0.2.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["data/*.npz"]},  # the shipped calibration surface
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
@@ -68,9 +67,10 @@ setup(
         "lz4>=4",
         "dask[distributed]>=2024.1",
         "pyarrow>=15",
+        "pandas>=2",  # the datasets' tables as DataFrames (docs/datasets.md)
         *ROS_WHEELS,
     ],
-    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6", "pandas>=2"],
+    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6"],
                     "colcon": ["colcon-common-extensions>=0.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",

@@ -1,10 +1,11 @@
 """Shared helpers of the monitor tests: the calibrations and cached simulated records.
 
-Records at the shipped surface's sensor (25.6 kHz, noise 1 m/s^2, the paper's rig) and inside
-its speed x load range are judged from the surface (:func:`small_calibrator`: no simulation);
-a point outside it (another bearing, rate or rig) gets a coarse bank on demand
-(:func:`coarse_calibrator`: 8 draws, 20 um nodes, in memory only, nothing written to the user's
-cache).
+Records at the default calibration's sensor (25.6 kHz, noise 1 m/s^2, the paper's rig) are
+judged by banks of the default settings (:func:`small_calibrator`), simulated once per point and
+condition in the test session's cache (``$BEARING_ROS_CACHE``, a session temp directory: shared
+with the node processes the ROS tests start, never the user's); a test that asks only for the
+fault call or whether any clearance fits takes a coarse bank (:func:`coarse_calibrator`: 8 draws,
+20 um nodes, in memory only).
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ import functools
 import numpy as np
 
 from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator
+from bearing_ros.analysis.calibration.store import open_store
 from bearing_ros.physics.model import Operating, make_model
 
 FS = 25600.0
 RPM, LOAD_N = Operating.rpm, Operating.load_n
 NOISE_RMS = 1.0
-"""The shipped surface's sensor noise, m/s^2."""
+"""The default calibration's sensor noise, m/s^2."""
 COARSE = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 141, 20)), draws=8)
 """A coarse bank for points outside the surface: 8 draws x 8 clearances (about 1/8 of the
 default's cost): for a test that asks for the fault call or whether any clearance fits."""
@@ -26,13 +28,13 @@ default's cost): for a test that asks for the fault call or whether any clearanc
 
 @functools.lru_cache(maxsize=1)
 def small_calibrator() -> Calibrator:
-    """The shipped surface (a point outside it would be simulated with the default settings)."""
-    return Calibrator()
+    """The default settings, banks kept in the session's cache (see the module docstring)."""
+    return Calibrator(store=open_store(""))
 
 
 @functools.lru_cache(maxsize=1)
 def coarse_calibrator() -> Calibrator:
-    return Calibrator(COARSE, surface=None)
+    return Calibrator(COARSE)
 
 
 @functools.lru_cache(maxsize=None)

@@ -8,6 +8,7 @@ import time
 import pytest
 import rclpy
 
+from bearing_ros.analysis.status import Events
 from bearing_ros.nodes import monitor
 
 from rosproc import use_domain
@@ -27,10 +28,10 @@ def test_a_monitor_stopped_during_an_update_publishes_nothing_after(monkeypatch)
         published: list[str] = []
         busy = threading.Event()
 
-        def update(name: str, seconds: float) -> list[str]:
+        def update(name: str, seconds: float) -> Events:
             busy.set()
             time.sleep(seconds)  # the update's length under test
-            return [name]
+            return Events(updates=[name])
 
         monkeypatch.setattr(node._core, "chunk", update)
         monkeypatch.setattr(node, "_publish", published.append)

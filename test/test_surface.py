@@ -1,6 +1,6 @@
 """Calibration surfaces (issue 22): built per node on Dask, an interrupted build keeps what it
-finished, interpolated between nodes in c / delta0(F); the shipped surface covers the paper's
-rig and is what its command makes (the slow test rebuilds a slice of it)."""
+finished, interpolated between nodes in c / delta0(F); a node of a surface is the bank made on
+demand at its point."""
 
 from __future__ import annotations
 
@@ -93,40 +93,22 @@ def test_brackets() -> None:
     assert brackets(nodes, 799.0) == [] and brackets(nodes, 3300.0) == []
 
 
-def test_the_shipped_surface_covers_the_paper_rig_and_states_how_it_was_made() -> None:
-    surface = cal.shipped_surface()
-    assert surface is not None, f"{cal.SHIPPED_SURFACE} missing or refused"
-    point = cal.OperatingPoint(B6206, 1500.0, 1600.0, 25600.0, noise_rms=1.0)
-    settings = cal.CalibrationSettings()
-    assert surface.covers(point, settings)
-    assert surface.rpm[0] == 900.0 and surface.rpm[-1] == 1800.0
-    assert surface.load_n[0] == 800.0 and surface.load_n[-1] == 3200.0
-    assert set(surface.conditions) == {"normal", "outer", "inner"}
-    assert surface.meta["build"]["command"].startswith("bearing-ros calibrate")
-    assert cal.SHIPPED_SURFACE.stat().st_size < 4e6
-    calibrator = cal.Calibrator(settings)
-    m = calibrator.mixture(point, "outer")
-    j = m.judge(surface.mu[0, 0, 1, 0, 3].astype(float))
-    assert math.isfinite(j.clearance_um) and calibrator.simulations == 0
-
-
-@pytest.mark.slow
-def test_surface_slice() -> None:
-    """A slice of the shipped surface made again by today's code (the same seeds): every mean
-    within 5 % of the window scatter of the shipped one. A physics change that moves records
-    fails here: bump MODEL_VERSION and rebuild the surface (docs/monitor.md)."""
+def test_a_calibrator_judges_a_covered_point_from_the_surface_as_on_demand(tmp_path,
+                                                                         client) -> None:
+    """A point inside a surface is judged without simulating, and the surface's node (built on
+    Dask) is the bank a calibrator simulates on demand at that point, to float32."""
     from bearing_ros.analysis.calibration.bank import Bank, simulate_node
+    from bearing_ros.analysis.calibration.surface import named_surface
 
-    surface = cal.shipped_surface()
-    settings = cal.CalibrationSettings()
-    i = int(np.argmin(np.abs(surface.rpm - 1500.0)))
-    j = int(np.argmin(np.abs(surface.load_n - 1600.0)))
-    q = surface.conditions.index("outer")
-    point = cal.OperatingPoint(B6206, float(surface.rpm[i]), float(surface.load_n[j]), 25600.0,
-                               noise_rms=1.0)
-    assert point_signature(point) == surface.meta["point"]
-    again = Bank.from_windows("outer", settings.clearances_um,
-                              simulate_node(point, "outer", settings, surface.draws))
-    shipped = surface.bank(i, j, q)
-    scale = np.sqrt(np.einsum("ckk->ck", shipped.sw))[None]
-    assert np.all(np.abs(again.mu - shipped.mu) <= 0.05 * scale + 1e-6)
+    out = tmp_path / "s.npz"
+    build_surface(tiny_point(), TINY, [1500.0], [1600.0], out, conditions=("outer",),
+                  client=client)
+    surface = named_surface(str(out))
+    assert named_surface("") is None and named_surface("none") is None
+    calibrator = cal.Calibrator(TINY, surface=surface)
+    m = calibrator.mixture(tiny_point(), "outer")
+    j = m.judge(surface.mu[0, 0, 0, 0, 1].astype(float))
+    assert math.isfinite(j.clearance_um) and calibrator.simulations == 0
+    again = Bank.from_windows("outer", TINY.clearances_um,
+                              simulate_node(tiny_point(), "outer", TINY, surface.draws))
+    np.testing.assert_allclose(again.mu, surface.bank(0, 0, 0).mu, rtol=1e-6, atol=1e-6)

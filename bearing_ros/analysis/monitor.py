@@ -55,7 +55,7 @@ class RollingMonitor:
         defect_width_mm, defect_depth_mm: assumed spall size for the fault curves.
         config: analysis settings.
         calibrator: mixture source (default: a :class:`~bearing_ros.analysis.calibration.
-            Calibrator` of this monitor's own, with the shipped surface and a memory store).
+            Calibrator` of this monitor's own, with a memory store and no surface).
         structure: the rig the curves assume.
         use_model: False for the fault lines alone (see :func:`assess`).
 

@@ -44,7 +44,7 @@ GRID_NOISE_RMS = 0.5
 """Sensor noise of the grid records, m/s^2 (about the healthy bearing's own level)."""
 GRID_DURATION_S = 2.0
 UPDATE_NOISE_RMS = 1.0
-"""Sensor noise of the update bench's record, m/s^2 (the shipped surface's: no calibration)."""
+"""Sensor noise of the update bench's record, m/s^2 (the default calibration's)."""
 GRID_SETTLE_S = 0.55
 GRID_SEED = 777
 EXPECTED_FAULT = {"normal": "none", "outer": "outer", "inner": "inner"}

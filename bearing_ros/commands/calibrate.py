@@ -3,11 +3,13 @@
 
 A progress bar (records, records/s, ETA) on a terminal, a line per node otherwise, on stderr; an
 interrupted build keeps the nodes it finished (``SURFACE.parts/``) and the same command makes the
-rest. The shipped surface (``bearing_ros/data/surface_6206_paper.npz``) is this command's, run
-from the repository's root::
+rest. The paper's rig over its whole operating range (63 nodes, about 45 CPU min)::
 
-    bearing-ros calibrate --rpm 900:1800 --load-n 800:3200 \\
-        -o bearing_ros/data/surface_6206_paper.npz
+    bearing-ros calibrate --rpm 900:1800 --load-n 800:3200 -o surface_6206.npz
+
+then ``analyze --surface surface_6206.npz`` or the monitor's ``surface_file`` judge any point
+inside it without simulating. No surface is shipped (the repository holds no generated data):
+without one, each point's banks are simulated on demand into the calibration cache.
 """
 
 from __future__ import annotations
@@ -21,15 +23,15 @@ from .common import add_bearing_arguments, add_limited_argument, bearing_from_ar
 
 RPM_STEP = 150.0
 """Speed nodes' spacing, rpm: fault curves interpolate to about 0.2 of the rig prior's spread
-over 100 rpm and 0.7 over 200 (research issue 22, docs/monitor.md); 150 halves the cost of 100
-for the shipped surface, and the carry bench measures honesty between its nodes."""
+over 100 rpm and 0.7 over 200 (research issue 22, docs/monitor.md); 150 makes 7 speed nodes of
+900-1800 rpm instead of 10, and the carry bench measures honesty between its nodes."""
 LOAD_RATIO = 2.0
 """Largest ratio of neighbouring load nodes (interpolated in c / delta0(F))."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="calibration surface over speed x load, on Dask (about "
-                                         "40 CPU s per node; the shipped surface, 63 nodes, "
+                                         "40 CPU s per node; the paper's rig's range, 63 nodes, "
                                          "about 45 CPU min)")
     p.add_argument("rig", nargs="?", type=Path, metavar="RIG.yaml",
                    help="the rig's structure file (default: the paper's rig)")

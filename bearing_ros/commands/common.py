@@ -128,8 +128,8 @@ def add_calibration_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--surface", metavar="FILE", default="",
         help="calibration surface (bearing-ros calibrate): a point inside it is judged at once; "
-             "'none': every point calibrated on demand (default: the surface shipped with the "
-             "package, the paper's rig, 900-1800 rpm x 800-3200 N, 25.6 kHz, noise 1 m/s^2)")
+             "'none' (the default): each operating point calibrated on demand, kept in the "
+             "calibration cache")
     parser.add_argument(
         "--calibration-cache", metavar="DIR", default="",
         help="directory of the cache of calibrations made on demand, shared by runs and "

@@ -18,9 +18,10 @@ the gain moves the "gain-free" indicators through the signal-to-noise ratio, a h
 is quiet or rattling, the indicators depend on the rig erratically).
 
 **The surface** (:mod:`~.surface`, :mod:`~.build`): banks over a grid of speed x load nodes,
-built once on a Dask cluster (``bearing-ros calibrate``) and interpolated (load in
-``c / delta0(F)``, speed linearly); one ships with the package for the paper's rig
-(:data:`~.calibrator.SHIPPED_SURFACE`).
+built ahead on a Dask cluster (``bearing-ros calibrate -o FILE``) and interpolated (load in
+``c / delta0(F)``, speed linearly); a :class:`Calibrator` given one judges the points inside it
+without simulating. None is committed (generated data): without one, each point's banks are
+simulated on demand.
 
 **A baseline** (:mod:`~.baseline`): a window at a known clearance weights the draws by how well
 each explains it; those weights apply at every point and condition.
@@ -41,23 +42,24 @@ every source file the banks depend on and the library versions).
   :class:`Judgement`, :func:`indicator_vector`, :func:`window_indicators`,
   :func:`record_windows`;
 - :mod:`~.store`: :class:`~.store.MemoryStore`, :class:`~.store.DiskStore`,
-  :func:`~.store.open_store` (not re-exported: import them from the module);
+  :func:`~.store.open_store` (not re-exported: import them from the module; the default
+  directory is :mod:`bearing_ros.cache`'s);
 - :mod:`~.baseline`: :class:`Baseline`, :func:`baseline_from`, :func:`draws_key`;
 - :mod:`~.surface`: :class:`Surface`, :class:`SurfaceError`;
 - :mod:`~.build`: :func:`~.build.build_surface` (Dask; not re-exported);
-- :mod:`~.calibrator`: :class:`Calibrator`, :func:`shipped_surface`.
+- :mod:`~.calibrator`: :class:`Calibrator`, :class:`CalibrationProgress`.
 """
 
 from .bank import Bank, Judgement, Mixture, indicator_vector, record_windows, window_indicators
 from .baseline import Baseline, baseline_from, draws_key
-from .calibrator import SHIPPED_SURFACE, Calibrator, shipped_surface
+from .calibrator import CalibrationProgress, Calibrator
 from .key import CURVE_MODULES, calibration_key, source_files, source_hash
 from .prior import PRIOR, Coordinate
 from .settings import CLEARANCE_INDICATORS, EXACT_RIG, CalibrationSettings, OperatingPoint
 from .surface import Surface, SurfaceError
 
-__all__ = ["CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "PRIOR", "SHIPPED_SURFACE", "Bank",
-           "Baseline", "CalibrationSettings", "Calibrator", "Coordinate", "Judgement", "Mixture",
-           "OperatingPoint", "Surface", "SurfaceError", "baseline_from", "calibration_key",
-           "draws_key", "indicator_vector", "record_windows", "shipped_surface", "source_files",
+__all__ = ["CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "PRIOR", "Bank", "Baseline",
+           "CalibrationProgress", "CalibrationSettings", "Calibrator", "Coordinate", "Judgement",
+           "Mixture", "OperatingPoint", "Surface", "SurfaceError", "baseline_from",
+           "calibration_key", "draws_key", "indicator_vector", "record_windows", "source_files",
            "source_hash", "window_indicators"]

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -75,11 +75,14 @@ def record_windows(x: np.ndarray, fs_hz: float, window_s: float,
 
 
 def simulate_node(point: OperatingPoint, condition: str, settings: CalibrationSettings,
-                  draws: np.ndarray) -> np.ndarray:
+                  draws: np.ndarray, progress: Callable[[float], None] | None = None
+                  ) -> np.ndarray:
     """Indicator windows (M, C, W, k) of the draws x clearance nodes at one point, float32.
 
     Record ``i`` (draw-major) has the integrator seed ``settings.seed + i`` and its own noise
-    stream (``settings.seed``, ``i``), so any slice of the node can be made again alike."""
+    stream (``settings.seed``, ``i``), so any slice of the node can be made again alike.
+    ``progress``, when given, is called with the fraction of the records simulated, 0-1, after
+    every block the batch integrator runs."""
     from ...physics.batch import simulate_batch
 
     cases = []
@@ -93,8 +96,11 @@ def simulate_node(point: OperatingPoint, condition: str, settings: CalibrationSe
     out = np.empty((len(cases), w, K), dtype=np.float32)
     for lo in range(0, len(cases), CASES_PER_CALL):
         part = cases[lo:lo + CASES_PER_CALL]
+        within = None if progress is None else \
+            (lambda f, lo=lo, n=len(part): progress((lo + f * n) / len(cases)))
         acc = simulate_batch([m for m, _ in part], w * point.window_s, point.fs_hz,
-                             settle_s=settings.settle_s, seed=settings.seed + lo)[:, point.channel]
+                             settle_s=settings.settle_s, seed=settings.seed + lo,
+                             progress=within)[:, point.channel]
         for j, (_, gain) in enumerate(part):
             rng = np.random.default_rng((settings.seed, lo + j))
             x = gain * acc[j] + rng.normal(0.0, point.noise_rms, acc[j].size)

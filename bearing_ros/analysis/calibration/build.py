@@ -27,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from ...dataset.engine import Progress
 from ...physics.model import Operating
 from ...physics.version import MODEL_VERSION
 from .bank import Bank, simulate_node
@@ -82,33 +83,11 @@ def node_key(meta: dict[str, Any], rpm: float, load_n: float, condition: str) ->
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
-@dataclass
-class NodeProgress:
-    """Where a build is (the dataset engine's progress line reads these names)."""
-
-    records_done: int
-    records_total: int
-    shards_done: int
-    shards_total: int
-    records_new: int
-    elapsed_s: float
-    shard: int | None = None
-
-    @property
-    def rate(self) -> float:
-        return self.records_new / self.elapsed_s if self.elapsed_s > 0 else 0.0
-
-    @property
-    def eta_s(self) -> float:
-        rate = self.rate
-        return (self.records_total - self.records_done) / rate if rate > 0 else float("nan")
-
-
 def build_surface(point: OperatingPoint, settings: CalibrationSettings, rpm: Sequence[float],
                   load_n: Sequence[float], out: str | Path, *,
                   conditions: Sequence[str] = CONDITIONS, scheduler: str | None = None,
                   workers: int | None = None, client: Any = None,
-                  progress: Callable[[NodeProgress], None] | None = None,
+                  progress: Callable[[Progress], None] | None = None,
                   command: str = "") -> tuple[Surface, dict[str, float]]:
     """Build and write the surface of ``point`` (its rig, sample rate, noise...) over the
     ``rpm`` x ``load_n`` nodes; returns it and the build's statistics (nodes made, records,
@@ -168,7 +147,7 @@ def _run(client: Any, point: OperatingPoint, settings: CalibrationSettings, draw
          rpm: list[float], load_n: list[float], conditions: Sequence[str],
          pending: list[tuple[int, int, int]], paths: dict[tuple[int, int, int], Path],
          banks: dict[tuple[int, int, int], Bank], stats: dict[str, float], per_node: int,
-         total: int, progress: Callable[[NodeProgress], None] | None) -> None:
+         total: int, progress: Callable[[Progress], None] | None) -> None:
     from dataclasses import replace
 
     from distributed import as_completed
@@ -209,6 +188,6 @@ def _run(client: Any, point: OperatingPoint, settings: CalibrationSettings, draw
         stats["task_cpu_s"] += cpu
         stats["wall_s"] = time.perf_counter() - t0
         if progress is not None:
-            progress(NodeProgress(done * per_node, total * per_node, done, total,
+            progress(Progress(done * per_node, total * per_node, done, total,
                                   int(stats["records"]), stats["wall_s"], len(banks)))
         submit()

@@ -1,22 +1,22 @@
 """The :class:`Calibrator`: the mixture a window at an operating point is judged by, from a
 surface or simulated on demand, kept.
 
-A point inside the calibrator's :class:`~.surface.Surface` (by default the one shipped with the
-package, :func:`shipped_surface`) is judged at once from the surface's nodes; any other point
-gets its own bank per condition (:func:`~.bank.simulate_node`, about 25 CPU s per condition),
-kept in the calibrator's :mod:`~.store` under :func:`~.key.calibration_key` as soon as it is
-made (an interrupted calibration keeps the conditions it finished). The mixtures of the last
-:data:`RECENT_MIXTURES` (point, condition, windows) are kept: a monitor switching between
-operating points finds them again.
+A point inside the calibrator's :class:`~.surface.Surface` (one ``bearing-ros calibrate`` built
+ahead, when given) is judged at once from the surface's nodes; any other point gets its own bank
+per condition (:func:`~.bank.simulate_node`, about 25 CPU s per condition), kept in the
+calibrator's :mod:`~.store` under :func:`~.key.calibration_key` as soon as it is made (an
+interrupted calibration keeps the conditions it finished). While a bank is simulated,
+:attr:`Calibrator.progress` says how far it is (:class:`CalibrationProgress`), for a status. The
+mixtures of the last :data:`RECENT_MIXTURES` (point, condition, windows) are kept: a monitor
+switching between operating points finds them again.
 """
 
 from __future__ import annotations
 
-import functools
 import threading
+import time
 from collections import OrderedDict
-from dataclasses import replace
-from pathlib import Path
+from dataclasses import dataclass, replace
 
 from ...physics.model import Operating
 from .bank import Bank, Mixture, simulate_node
@@ -24,23 +24,52 @@ from .key import calibration_key
 from .rate import RateMatch, rate_match
 from .settings import CalibrationSettings, OperatingPoint
 from .store import BankStore, MemoryStore
-from .surface import Surface, SurfaceError
+from .surface import Surface
 
 RECENT_MIXTURES = 64
 """Most mixtures a :class:`Calibrator` keeps (about 0.5 MB each at 4 nodes)."""
-SHIPPED_SURFACE = Path(__file__).resolve().parents[2] / "data" / "surface_6206_paper.npz"
-"""The surface shipped with the package: the paper's rig, 6206, 25.6 kHz, noise 1 m/s^2,
-900-1800 rpm x 800-3200 N (``bearing-ros calibrate``; docs/monitor.md)."""
 
 
-@functools.lru_cache(maxsize=1)
-def shipped_surface() -> Surface | None:
-    """:data:`SHIPPED_SURFACE`, read once; None when it is missing or refused (another model
-    version: see :meth:`~.surface.Surface.load`)."""
-    try:
-        return Surface.load(SHIPPED_SURFACE)
-    except SurfaceError:
-        return None
+@dataclass(frozen=True)
+class CalibrationProgress:
+    """How far the simulation of one bank (a condition at an operating point) is.
+
+    Attributes:
+        condition: the condition whose bank is made (normal, outer, inner).
+        point: the operating point.
+        records: the bank's records (rig draws x clearance nodes).
+        fraction: the fraction of them simulated, 0-1.
+        started_s: when this bank began, ``time.monotonic()`` s.
+    """
+
+    condition: str
+    point: OperatingPoint
+    records: int
+    fraction: float = 0.0
+    started_s: float = 0.0
+
+    @property
+    def records_done(self) -> int:
+        """Records simulated so far."""
+        return int(self.fraction * self.records + 1e-9)
+
+    def what(self) -> str:
+        """``outer bank for 6206 at 1500 rpm, 1600 N`` (what is being calibrated)."""
+        p = self.point
+        return f"{self.condition} bank for {p.bearing.name} at {p.rpm:g} rpm, {p.load_n:g} N"
+
+    def describe(self, now_s: float | None = None) -> str:
+        """One line: what, the records done, the fraction, the seconds so far."""
+        now_s = time.monotonic() if now_s is None else now_s
+        return (f"calibrating {self.what()}: {self.records_done} of {self.records} records "
+                f"({self.fraction:.0%}, {now_s - self.started_s:.0f} s so far; each condition's "
+                "bank is cached when it is made)")
+
+    def values(self) -> dict[str, str]:
+        """Key/value text for a status."""
+        return {"calibrating": self.what(), "calibration_records_done": str(self.records_done),
+                "calibration_records": str(self.records),
+                "calibration_progress": f"{self.fraction:.4f}"}
 
 
 class Calibrator:
@@ -50,20 +79,22 @@ class Calibrator:
         settings: how banks are made and judged.
         store: where on-demand banks are kept (:class:`~.store.MemoryStore` by default; a
             :class:`~.store.DiskStore` shares them between processes and runs).
-        surface: the surface points inside it are judged from (default: the shipped one,
-            :func:`shipped_surface`; None: every point simulated).
+        surface: the surface points inside it are judged from (``bearing-ros calibrate``;
+            None, the default: every point simulated on demand).
     """
 
     def __init__(self, settings: CalibrationSettings = CalibrationSettings(),
-                 store: BankStore | None = None, surface: Surface | None | str = "shipped"
-                 ) -> None:
+                 store: BankStore | None = None, surface: Surface | None = None) -> None:
         self.settings = settings
         self.store = MemoryStore() if store is None else store
-        self.surface = shipped_surface() if surface == "shipped" else surface
+        self.surface = surface
         self._mixtures: OrderedDict[tuple, Mixture] = OrderedDict()
         self._lock = threading.RLock()
         self.simulations = 0
         """Banks simulated by this calibrator (not found in its store)."""
+        self.progress: CalibrationProgress | None = None
+        """How far the bank being simulated is; None when none is (a single reference: safe to
+        read from another thread)."""
 
     def on_demand_point(self, point: OperatingPoint) -> OperatingPoint:
         """The point a bank is simulated at: the stated spall width does not enter where the
@@ -110,8 +141,19 @@ class Calibrator:
             bank = self.store.get(key)  # made by another process meanwhile?
             if bank is None:
                 at = self.on_demand_point(point)
-                windows = simulate_node(at, condition, self.settings,
-                                        self.settings.rig_draws(at.structure))
+                draws = self.settings.rig_draws(at.structure)
+                task = CalibrationProgress(condition, point,
+                                           len(draws) * len(self.settings.clearances_um),
+                                           started_s=time.monotonic())
+
+                def follow(fraction: float) -> None:
+                    self.progress = replace(task, fraction=fraction)
+
+                self.progress = task
+                try:
+                    windows = simulate_node(at, condition, self.settings, draws, follow)
+                finally:
+                    self.progress = None
                 bank = Bank.from_windows(condition, self.settings.clearances_um, windows)
                 self.simulations += 1
                 self.store.put(key, bank)

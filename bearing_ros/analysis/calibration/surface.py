@@ -219,16 +219,13 @@ class Surface:
                 f"version {self.meta.get('model_version')}")
 
 
-def named_surface(text: str) -> Surface | None | str:
-    """The surface a ``--surface`` option or ``surface_file`` parameter names: ``""`` the
-    shipped one (``"shipped"``, which :class:`~.calibrator.Calibrator` reads), ``none`` none,
-    else the file (``~`` expanded).
+def named_surface(text: str) -> Surface | None:
+    """The surface a ``--surface`` option or ``surface_file`` parameter names: ``""`` or
+    ``none`` none (every point calibrated on demand), else the file (``~`` expanded).
 
     Raises:
         SurfaceError: for a file that cannot be used (one line).
     """
-    if text == "":
-        return "shipped"
-    if text.lower() == "none":
+    if text == "" or text.lower() == "none":
         return None
     return Surface.load(Path(text).expanduser())
