@@ -25,4 +25,5 @@
     structure_file: ""       # YAML rig assumed (Structure fields, sensor_gain); "": the paper's
     baseline: ""             # set live: next window is the baseline at this clearance (um, or ISO class e.g. CN); "": none
     baseline_file: ""        # JSON file keeping the baseline across restarts; "": not kept
-    calibration_cache: ""    # curve cache dir; "": $BEARING_ROS_CACHE or ~/.cache/bearing_ros; "memory": none
+    surface_file: ""         # calibration surface (bearing-ros calibrate); "": none, banks on demand
+    calibration_cache: ""    # bank cache dir; "": $BEARING_ROS_CACHE or ~/.cache/bearing_ros; "memory": none

@@ -37,6 +37,28 @@ def coarse_calibrator() -> Calibrator:
     return Calibrator(COARSE)
 
 
+@functools.lru_cache(maxsize=1)
+def coarse_surface_calibrator() -> Calibrator:
+    """:data:`COARSE` banks at the default speed x the default load and twice it, normal, outer
+    and inner, as a surface (assembled without Dask): a load between the two is judged without
+    simulating."""
+    from dataclasses import replace
+
+    from bearing_ros.analysis.calibration import OperatingPoint, Surface
+    from bearing_ros.analysis.calibration.build import surface_meta
+    from bearing_ros.physics.bearing import get_bearing
+
+    point = OperatingPoint(get_bearing("6206"), RPM, LOAD_N, FS, noise_rms=NOISE_RMS)
+    loads, conditions = (LOAD_N, 2 * LOAD_N), ("normal", "outer", "inner")
+    maker = coarse_calibrator()
+    banks = {(0, j, q): maker.bank(replace(point, load_n=load), condition)
+             for j, load in enumerate(loads) for q, condition in enumerate(conditions)}
+    surface = Surface.from_banks([RPM], loads, conditions, banks,
+                                 COARSE.rig_draws(point.structure),
+                                 surface_meta(point, COARSE, [RPM], loads, conditions))
+    return Calibrator(COARSE, surface=surface)
+
+
 @functools.lru_cache(maxsize=None)
 def simulated(condition: str, clearance_um: float, duration_s: float = 2.0,
               seed: int = 99) -> np.ndarray:

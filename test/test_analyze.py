@@ -7,6 +7,7 @@ the command's own.
 from __future__ import annotations
 
 import array
+import math
 import json
 
 import numpy as np
@@ -133,7 +134,9 @@ def test_mcap_log_runs_the_rolling_monitor(tmp_path, capsys) -> None:
             writer.write("/vibration", serialize_message(msg), 2 + k)
     data = run_json(capsys, str(path))
     assert data["fault"] == "outer" and len(data["updates"]) == 5
-    assert all(abs(u["clearance_um"] - 37.5) <= 5.0 for u in data["updates"])
+    answered = [u for u in data["updates"] if math.isfinite(u["clearance_um"])]
+    assert answered and all(u["clearance_um_low"] <= 37.5 <= u["clearance_um_high"]
+                            for u in answered)  # honest (issue 22: wide over the rig prior)
 
 
 def test_mcap_log_with_a_speed_topic_is_judged_over_shaft_angle(tmp_path, capsys) -> None:

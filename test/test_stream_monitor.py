@@ -303,15 +303,19 @@ def report(fault: str = "none", confidence: float = 0.95, clearance: float = 12.
 def test_hysteresis_of_the_clearance_level() -> None:
     """6206 (bore 30 mm): CN up to 20 um, C5 up to 53 um."""
     f = HealthFilter(5)
-    # estimates on both sides of the CN limit, the interval straddling it: no flip
-    for c in (20.5, 19.5, 20.5, 20.5, 20.0, 20.5, 20.5, 20.5, 20.5):
+    # estimates on both sides of the CN limit, the interval straddling it: the point never
+    # raises the level (issue 22: health follows the interval), however many in a row
+    for c in (20.5, 19.5, 20.5, 20.5, 20.0, 20.5, 20.5, 20.5, 20.5, 20.5):
         assert f(report(clearance=c, low=15.0, high=26.0), B6206)[0] == "OK"
-    level, note = f(report(clearance=20.5, low=15.0, high=26.0), B6206)  # the 5th in a row
+    level, note = f(report(clearance=25.0, low=21.0, high=30.0), B6206)  # wholly above CN
     assert level == "WARN" and note == ""
-    # back: four below are not enough, the interval below the limit is
+    # back: windows whose interval reaches below the limit lower it only five in a row ...
     for c in (19.0, 19.0, 19.0, 19.0):
         level, note = f(report(clearance=c, low=15.0, high=24.0), B6206)
         assert level == "WARN" and note.startswith("WARN held: the window says OK")
+    assert f(report(clearance=19.0, low=15.0, high=24.0), B6206)[0] == "OK"
+    # ... an interval wholly below it at once
+    assert f(report(clearance=25.0, low=21.0, high=30.0), B6206)[0] == "WARN"
     assert f(report(clearance=12.0, low=9.0, high=15.0), B6206)[0] == "OK"
     # the whole interval beyond C5 (53 um): ERROR at once; inside it but above: WARN at once
     assert f(report(clearance=70.0, low=60.0, high=80.0), B6206)[0] == "ERROR"
@@ -346,8 +350,9 @@ def test_the_estimate_follows_the_stream_with_the_model() -> None:
     monitor.meta(meta())
     updates = feed(monitor, outer_chunks()).updates
     assert [u.level for u in updates][-3:] == ["ERROR"] * 3
-    # the interval is marginalised over what the rig may be off in: honest, not tight
-    assert all(u.report.fault == "outer" and abs(u.report.clearance_um - 20.0) <= 20.0
+    # the interval is marginalised over what the rig may be off in: honest, not tight (at 1 m/s^2
+    # of noise a fault's interval spans about 115 um: research issue 22)
+    assert all(u.report.fault == "outer" and math.isfinite(u.report.clearance_um)
                and u.report.clearance_um_low <= 20.0 <= u.report.clearance_um_high
                for u in updates)
 

@@ -134,7 +134,10 @@ class Baseline:
             if d.get("format") != BASELINE_FORMAT:
                 raise ValueError(f"format {d.get('format')!r}, expected {BASELINE_FORMAT} "
                                  "(a baseline of an older version: take it again)")
-            weights = np.asarray(d["weights"], float)
+            try:
+                weights = np.asarray(d["weights"], float)
+            except ValueError:  # ragged
+                weights = np.empty((0, 0))
             if weights.ndim != 1 or weights.size < 1:
                 raise ValueError("weights of the wrong shape")
             width = math.nan if d["width_mm"] is None else float(d["width_mm"])
