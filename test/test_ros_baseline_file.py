@@ -1,6 +1,7 @@
 """The monitor node's ``baseline_file`` over real processes (issue 25): a file of values no
-baseline has (offsets of 1e300 crashed the node at start) and a user's file that is no baseline
-are logged by name, the node starts and runs without a baseline, and neither file is touched.
+baseline has (offsets of 1e300 crashed the node at start; now weights of 1e300) and a user's
+file that is no baseline are logged by name, the node starts and runs without a baseline, and
+neither file is touched.
 What a baseline set later does to such a file is checked without DDS in test_baseline.py."""
 
 from __future__ import annotations
@@ -8,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bearing_ros.analysis.calibration.baseline import BASELINE_FORMAT
 from rosproc import NodeSet, Probe, use_domain
 from test_baseline import made_baseline
 
@@ -18,7 +20,7 @@ def test_a_bad_or_foreign_baseline_file_is_named_and_the_monitor_runs_without_it
         tmp_path) -> None:
     use_domain()
     files = {"huge": tmp_path / "huge.json", "user": tmp_path / "user.json"}
-    files["huge"].write_text(made_baseline(offset=np.array([1e300, 0, 0, 0, 0.0])).to_json())
+    files["huge"].write_text(made_baseline(weights=np.full(32, 1e300)).to_json())
     files["user"].write_text('{"my": "settings"}')
     before = {name: path.read_bytes() for name, path in files.items()}
     (tmp_path / "logs").mkdir()
@@ -30,9 +32,10 @@ def test_a_bad_or_foreign_baseline_file_is_named_and_the_monitor_runs_without_it
                                      for p in monitors.values()), 60,
                          "both monitors to say their baseline file was not loaded")
         probe.wait_for_nodes("/huge/monitor", "/user/monitor")
-        assert f"{files['huge']}: not a baseline (level ratio exp(1e+300)" in \
+        assert f"{files['huge']}: not a baseline (weights must be finite" in \
             monitors["huge"].output()
-        assert f"{files['user']}: format None, expected 1" in monitors["user"].output()
+        assert f"{files['user']}: format None, expected {BASELINE_FORMAT}" in \
+            monitors["user"].output()
         for proc in monitors.values():
             assert proc.proc.poll() is None and "Traceback" not in proc.output()
             assert proc.stop() == 0

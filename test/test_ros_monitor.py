@@ -122,8 +122,9 @@ def restart(rig) -> Restart:
     probe, procs, nodes = rig["probe"], rig["procs"], rig["nodes"]
     start = time.monotonic()
     procs["simulator"] = nodes.start("simulator", *SIMULATOR)
-    # the first judgement waits for the calibration of this operating point
-    first_status(rig, start, 300, "a first update", lambda s: s[1] != DiagnosticStatus.STALE)
+    # the first judgement waits for the calibration of this operating point (two banks, normal
+    # and outer, on a cold cache: 281 s at load average 15 on the shared 2-core machine)
+    first_status(rig, start, 600, "a first update", lambda s: s[1] != DiagnosticStatus.STALE)
     probe.spin_for(3.0)  # updates of the first run, for the replay to compare
     procs["simulator"].stop(signal.SIGKILL)
     killed = time.monotonic()
