@@ -45,6 +45,7 @@
   <exec_depend>python3-pandas</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
 

@@ -70,7 +70,7 @@ setup(
         "pandas>=2",  # the datasets' tables as DataFrames (docs/datasets.md)
         *ROS_WHEELS,
     ],
-    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6"],
+    extras_require={"test": ["pytest>=7", "pytest-xdist>=3", "rosbags>=0.9", "ruff>=0.6"],
                     "colcon": ["colcon-common-extensions>=0.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",

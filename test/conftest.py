@@ -39,6 +39,8 @@ PRIVATE_DIRS = {
 """Environment variables pointed at a session temp directory: caches, ROS logs and matplotlib's
 config land there, never in the real home (set in ``os.environ``, so child processes inherit
 them)."""
+SHARED_DIRS = frozenset({"XDG_CACHE_HOME", "BEARING_ROS_CACHE"})
+"""The variables of :data:`PRIVATE_DIRS` whose directory the workers of one run share."""
 PRIVATE_CWD = "cwd"
 """The session's working directory (under the same temp directory): a default output (a recorder
 without ``output``, a demo without ``-o``) lands there, never in the checkout."""
@@ -52,10 +54,23 @@ process, and :func:`rosproc.use_domain` refuses it a domain with a message namin
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """``-m ros`` selects the ros tier: a test marked ``slow`` too is in the slow tier only."""
+    """``-m ros`` selects the ros tier: a test marked ``slow`` too is in the slow tier only.
+    A run on pytest-xdist workers (``-n auto``) compiles the kernels here, once, before it
+    starts them: each worker's :func:`kernels_from_cache` then finds them in numba's cache
+    instead of every worker compiling them at once."""
     if config.option.markexpr:
         config.option.markexpr = re.sub(r"\bros\b", "(ros and not slow)",
                                         config.option.markexpr)
+    if (config.getoption("numprocesses", None) and not is_worker(config)
+            and not (config.option.collectonly or config.option.help)):
+        from bearing_ros.physics.warm import cache_kernels
+
+        cache_kernels()
+
+
+def is_worker(config: pytest.Config) -> bool:
+    """Whether this process is a pytest-xdist worker."""
+    return hasattr(config, "workerinput")
 
 
 @pytest.hookimpl(tryfirst=True)
@@ -89,13 +104,17 @@ def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
 
 
 @pytest.fixture(autouse=True, scope="session")
-def private_home(tmp_path_factory) -> Path:
+def private_home(tmp_path_factory, request) -> Path:
     """A session-wide temp directory standing in for the home, every cache and the working
-    directory."""
+    directory. Under pytest-xdist the caches of :data:`SHARED_DIRS` are one for all workers (a
+    point one worker calibrated, the others load: the store locks it); home and working
+    directory stay each worker's own."""
     root = tmp_path_factory.mktemp("private_home")
+    shared = (tmp_path_factory.getbasetemp().parent / "shared_caches"
+              if is_worker(request.config) else root)
     with pytest.MonkeyPatch.context() as patch:
         for var, sub in PRIVATE_DIRS.items():
-            path = root / sub
+            path = (shared if var in SHARED_DIRS else root) / sub
             path.mkdir(parents=True, exist_ok=True)
             patch.setenv(var, str(path))
         (root / PRIVATE_CWD).mkdir()

@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 from conftest import DATA_ENV, REPO, SHARED_DATA
 
 CWRU_TEST = "test/test_analyze.py::test_cwru_outer_race_record_lines_only"
@@ -23,6 +24,7 @@ def run_cwru_test(*options: str, data_env: str | None = None) -> str:
     return done.stdout
 
 
+@pytest.mark.slow  # four pytest runs in child processes (42 s at load 7)
 def test_data_dir_option_and_environment_point_at_the_data(tmp_path) -> None:
     absent = tmp_path / "absent"
     assert f"CWRU data not found at {absent / 'cwru'}" in run_cwru_test("--data-dir",

@@ -185,6 +185,7 @@ def test_mismatch_grid() -> None:
     assert with_["all"]["spall_mae_mm"] <= 0.1 and with_["all"]["spall_within_0.1mm"] >= 0.9
 
 
+@pytest.mark.slow  # a real record's own calibration point (30 s at load 7)
 def test_a_real_outer_race_fault_is_not_explained_by_varying_compliance(cwru_dir) -> None:
     """CWRU record 130 (outer race, a rig the model does not describe): the healthy curve,
     marginalised over the nuisances, must not turn its call into "none" (it did with the

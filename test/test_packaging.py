@@ -48,6 +48,8 @@ DEPENDENCIES: tuple[tuple[str | None, tuple[str, ...]], ...] = (
     (None, ("ros2launch", "launch_ros")),
     # the test extra and the test_depends
     ("test: pytest", ("python3-pytest",)),
+    # the default tier runs on every core (`pytest -n auto`, README)
+    ("test: pytest-xdist", ("python3-pytest-xdist",)),
     ("test: rosbags", ("python3-rosbags-pip",)),
     ("test: ruff", ("python3-ruff-pip",)),
 )

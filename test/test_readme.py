@@ -19,5 +19,5 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert len(commands) == 2, commands
     demo, tests = commands
     assert demo.endswith("bearing-ros demo")
-    assert tests.endswith("pytest")
+    assert tests.endswith("pytest -n auto")
     assert tests in (REPO / ".ci" / "run").read_text()

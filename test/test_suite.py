@@ -9,14 +9,18 @@ from pathlib import Path
 
 import pytest
 
-from conftest import NOT_A_ROS_TEST, PRIVATE_CWD, PRIVATE_DIRS, REPO
+from conftest import NOT_A_ROS_TEST, PRIVATE_CWD, PRIVATE_DIRS, REPO, SHARED_DIRS
 
 
 def test_environment_is_private(private_home: Path) -> None:
     """Caches, ROS logs, matplotlib's config and the working directory point at the session's
-    temp directory, in this process and in the processes it starts."""
+    temp directory (the caches, under pytest-xdist, at the one the run's workers share), in this
+    process and in the processes it starts."""
     for var, sub in PRIVATE_DIRS.items():
-        assert os.environ[var] == str(private_home / sub)
+        path = Path(os.environ[var])
+        assert path.name == sub.rsplit("/", 1)[-1] and path.is_dir()
+        assert path == private_home / sub or (
+            var in SHARED_DIRS and path == private_home.parent.parent / "shared_caches" / sub)
     assert Path.cwd() == private_home / PRIVATE_CWD
     child = subprocess.run([sys.executable, "-c", "import os, sys; "
                             "print(os.environ['HOME'], os.path.expanduser('~'), os.getcwd())"],
