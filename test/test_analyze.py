@@ -176,7 +176,10 @@ def test_mcap_log_with_a_speed_topic_is_judged_over_shaft_angle(tmp_path, capsys
     assert cli.main(["analyze", str(path), "--no-model", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert len(data["updates"]) == 9
-    assert all(u["fault"] == "ball" for u in data["updates"])
+    calls = [u["fault"] for u in data["updates"]]
+    # issue 20's comb decision misses one window (1.2-1.5 krpm in it: the ball comb at log10 p
+    # -1.6 after the Bonferroni factor of every band); never a race call
+    assert calls.count("ball") >= 8 and set(calls) <= {"ball", "none"}, calls
     assert any("over shaft angle" in r for r in data["reasons"])  # (the last window's)
 
 

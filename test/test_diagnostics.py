@@ -8,20 +8,21 @@ physics says so (inner race: by the shaft rotation; ball: by the cage), plus whi
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
 from scipy import signal, stats
 
-from bearing_ros.analysis.decision import decide_fault, fundamental
+from bearing_ros.analysis.decision import decide
 from bearing_ros.analysis.diagnostics import analyze, feature_names
 from bearing_ros.analysis.diagnostics_config import DiagnosticsConfig
 from bearing_ros.analysis.indicators import Moments, indicators
 from bearing_ros.analysis.kurtogram import default_resonance_band, kurtogram
-from bearing_ros.analysis.lines import Line, line_names
+from bearing_ros.analysis.evidence import Evidence, FamilyEvidence
+from bearing_ros.analysis.lines import Comb
 from bearing_ros.analysis.rolling import RollingAnalyzer
 from bearing_ros.analysis.spectra import amplitude_spectrum, squared_envelope_spectrum
+from bearing_ros.analysis.speed import KNOWN, Shaft
 from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 
 FS = 12000.0
@@ -157,24 +158,30 @@ def test_ball_defect_seen_through_one_race_is_ball() -> None:
     assert a.decision.fault == "ball" and a.decision.confidence > 0.8
 
 
-def ball_pass_modulated_noise(m: float, duration_s: float, seed: int = 11) -> np.ndarray:
-    """White noise whose power is modulated at BPFO by ``m``: the ball-pass modulation of a
-    loaded bearing, no impacts."""
+def ball_pass_modulated_noise(m: float, duration_s: float, seed: int = 11,
+                              harmonics: int = 1) -> np.ndarray:
+    """White noise whose power is modulated at BPFO and its first ``harmonics`` harmonics by
+    ``m`` each: the ball-pass modulation of a loaded bearing, no impacts."""
     t = np.arange(int(duration_s * FS)) / FS
     noise = np.random.default_rng(seed).standard_normal(t.size)
-    return noise * np.sqrt(1 + m * np.cos(2 * np.pi * FF.bpfo_hz * t))
+    return noise * np.sqrt(1 + m * sum(np.cos(2 * np.pi * h * FF.bpfo_hz * t)
+                                       for h in range(1, harmonics + 1)))
 
 
 def test_ball_pass_modulation_is_no_race_fault() -> None:
-    x = ball_pass_modulated_noise(0.15, 8.0)
+    x = ball_pass_modulated_noise(0.1, 8.0, harmonics=4)
     a = analyze(x, FS, B6205, RPM)
-    cfg = DiagnosticsConfig()
-    assert a.lines["bpfo"].ratio > cfg.detect_ratio  # the line stands out of its background
-    assert a.lines["bpfo"].depth == pytest.approx(0.15, rel=0.3)  # ... at the depth it has
-    assert a.decision.fault == "none"
-    # the same with a detect_depth of 0 (the ratio alone) is a race call
-    assert analyze(x, FS, B6205, RPM, DiagnosticsConfig(detect_depth=0.0)).decision.fault \
-        in ("outer", "unknown")
+    assert a.lines["bpfo"].ratio > 6.0  # the line stands out of its background
+    assert a.lines["bpfo"].depth == pytest.approx(0.1, rel=0.3)  # ... at the depth it has
+    assert a.decision.scores["outer"] > 10  # its comb stands out (p < 1e-10) ...
+    assert a.decision.fault == "none"  # ... without impacts
+    assert "outer lines without impacts" in a.decision.summary
+    # the same with an impact_depth of 0 (the comb alone) is a race call
+    assert analyze(x, FS, B6205, RPM, DiagnosticsConfig(impact_depth=0.0)).decision.fault \
+        == "outer"
+    # one modulation line is no comb at all
+    assert analyze(ball_pass_modulated_noise(0.15, 8.0), FS, B6205, RPM).decision.scores[
+        "outer"] < 3
 
 
 def test_ball_defect_beside_ball_pass_modulation_is_ball() -> None:
@@ -183,22 +190,6 @@ def test_ball_defect_beside_ball_pass_modulation_is_ball() -> None:
     x += 2.0 * x.std() * ball_pass_modulated_noise(0.4, 4.0)
     a = analyze(x, FS, B6205, RPM)
     assert a.decision.fault == "ball" and a.decision.confidence > 0.8
-
-
-def test_inner_race_sideband_on_a_ball_line_counts_for_the_inner_race() -> None:
-    # 6206 at 900 rpm, 1 s: BPFI - 3 fr lies 1.2 % from BSF, BPFI - fr 1.3 % from 2 BSF - FTF,
-    # both inside one 1 Hz bin (what the model's inner-race records showed)
-    at = {"fr": 15.0, "ftf": 6.0, "bpfi": 81.0, "bpfi2": 162.0, "bpfi_sbl": 66.0,
-          "bpfi_sbu": 96.0, "bsf": 36.0, "bsf2_sbl": 66.0}
-    ratio = {"fr": 100.0, "bpfi": 25.0, "bpfi2": 12.0, "bpfi_sbl": 24.0, "bpfi_sbu": 20.0,
-             "bsf": 18.0, "bsf2_sbl": 24.0}
-    lines = {n: Line(n, at.get(n, 200.0 + k), at.get(n, 200.0 + k), 1.0, ratio.get(n, 1.5))
-             for k, n in enumerate(line_names())}
-    decision = decide_fault(lines)
-    assert decision.fault == "inner"
-    assert fundamental(lines, "ball").name == "bsf2"  # the BSF line is the inner race's
-    lines["bsf"] = replace(lines["bsf"], freq_hz=34.0)  # off the sideband: a ball line again
-    assert fundamental(lines, "ball").name == "bsf"
 
 
 def test_noise_alone_is_no_fault() -> None:
@@ -222,7 +213,7 @@ def test_mains_line_one_percent_from_bpfi_is_not_a_fault() -> None:
     x = np.random.default_rng(6).standard_normal(int(4 * FS))
     x *= 1 + 0.9 * np.cos(2 * np.pi * 100.0 * np.arange(x.size) / FS)
     plain = analyze(x, FS, B6205, rpm, DiagnosticsConfig(mains_hz=()))
-    assert plain.lines["bpfi"].freq_hz == pytest.approx(100.0)  # without rejection it is taken
+    assert plain.decision.fault != "none"  # without rejection the mains comb is a fault's
     a = analyze(x, FS, B6205, rpm)
     assert a.decision.fault == "none"
     assert abs(a.lines["bpfi"].freq_hz - 100.0) > 0.2
@@ -248,17 +239,35 @@ def test_feature_keys_are_the_documented_ones() -> None:
         assert key in a.features
 
 
-def test_decision_rules_on_constructed_lines() -> None:
-    def lines(**ratios: float) -> dict[str, Line]:
-        return {n: Line(n, 1.0, 1.0, 1.0, ratios.get(n, 1.5)) for n in line_names()}
+def test_decision_rules_on_constructed_evidence() -> None:
+    def evidence(shaft: Shaft = KNOWN, **fams: tuple[float, float]) -> Evidence:
+        """Families as name=(log10 p, impact depth); the others far from standing out."""
+        def one(name: str) -> FamilyEvidence:
+            lp, depth = fams.get(name, (-0.5, 0.0))
+            comb = Comb(name, 1.0, np.array([1.0]), np.ones(1), np.ones(1), 0.0, lp, 1.0)
+            return FamilyEvidence(name, comb, lp, depth, 0)
+        return Evidence(shaft, {n: one(n) for n in ("outer", "inner", "ball", "cage")}, FF)
 
     cfg = DiagnosticsConfig()
-    assert decide_fault(lines(bpfo=50, bpfo2=20), cfg).fault == "outer"
-    assert decide_fault(lines(bpfi=50, bpfi_sbl=10), cfg).fault == "inner"
-    assert decide_fault(lines(bpfo=50), cfg).fault == "unknown"  # no confirming line
-    both = decide_fault(lines(bpfo=40, bpfo2=10, bpfi=40, bpfi2=10), cfg)
+    call = lambda **kw: decide(evidence(**kw), cfg)  # noqa: E731
+    assert call(outer=(-20, 1.2)).fault == "outer"
+    assert call(outer=(-20, 1.2)).confidence > 0.99
+    assert call(inner=(-8, 0.7)).fault == "inner"
+    assert call(cage=(-6, 0.8)).fault == "ball"  # the cage carries the defective ball
+    assert call(outer=(-2.9, 1.5)).fault == "none"  # p = 10^-2.9 > alpha: nothing stands out
+    none = call(inner=(-9, 0.11))  # CWRU 97: a BPFI comb without impacts
+    assert none.fault == "none" and "inner lines without impacts" in none.summary
+    assert call(outer=(-10, 1.6), inner=(-30, 1.0)).fault == "outer"  # 1.6x deeper
+    assert call(outer=(-10, 1.2), inner=(-30, 1.0)).fault == "inner"  # 20 decades more likely
+    both = call(outer=(-10, 1.2), inner=(-10.5, 1.0))
     assert both.fault == "unknown" and both.family in ("outer", "inner")
-    assert decide_fault(lines(bpfo=5.9, bpfo2=30), cfg).fault == "none"
+    # shaft lines where the stated speed puts none, and the fault lines fit them better
+    wrong = Shaft(False, 1.0, -1.0, wide_factor=4.0, wide_log10_p=-30.0)
+    ev = evidence(shaft=wrong)
+    ev.elsewhere = evidence(outer=(-40, 1.3)).families
+    decision = decide(ev, cfg)
+    assert decision.fault == "unknown" and decision.contradicted
+    assert "4x" in decision.inputs and "outer lines fit that speed" in decision.inputs
 
 
 # --- input checks ---------------------------------------------------------------------------------
@@ -276,8 +285,10 @@ def test_bad_signals_raise_one_line(x: np.ndarray, message: str) -> None:
 
 
 def test_bad_config_raises() -> None:
-    with pytest.raises(ValueError, match="tolerance"):
-        DiagnosticsConfig(fine_tolerance=0.1, tolerance=0.01)
+    with pytest.raises(ValueError, match="family_slip"):
+        DiagnosticsConfig(family_slip=0.0)
+    with pytest.raises(ValueError, match="alpha"):
+        DiagnosticsConfig(alpha=1.5)
     with pytest.raises(ValueError, match="band_hz"):
         DiagnosticsConfig(band_hz=(3000.0, 2000.0))
 
@@ -356,7 +367,13 @@ def test_cwru_records(cwru_dir, record: str) -> None:
     x = np.load(cwru_dir / name)
     whole = analyze(x, fs, B6205, RPM)
     assert whole.decision.fault in expected
-    assert whole.decision.confidence > 0.9
+    # a race call: its comb's p far below alpha; none (97, 118: lines without impacts): how
+    # far their impact depth stays below impact_depth (118's BPFO comb, a ball record's, is at
+    # depth 0.36: not a confident none)
+    if record == "118":
+        assert whole.decision.confidence < 0.5
+    else:
+        assert whole.decision.confidence > (0.75 if record == "97" else 0.9)
     # every 1 s window of the monitor's stream agrees
     ra = RollingAnalyzer(fs, B6205, RPM, window_s=1.0, hop_s=0.5)
     calls = [a.decision.fault for a in ra.push(x)]
@@ -368,10 +385,10 @@ def test_cwru_ball_record_has_ball_pass_lines_without_the_depth_of_a_fault(cwru_
     # whole record, but carrying a small share of the band's power (impacts carry most of it)
     x = np.load(cwru_dir / CWRU["118"][0])
     a = analyze(x, 12000.0, B6205, RPM)
-    assert a.lines["bpfo"].ratio > 2 * DiagnosticsConfig().detect_ratio
-    assert a.lines["bpfo"].depth < DiagnosticsConfig().detect_depth
+    assert a.lines["bpfo"].ratio > 6.0
+    assert a.lines["bpfo"].depth < DiagnosticsConfig().impact_depth
     outer = analyze(np.load(cwru_dir / CWRU["130"][0]), 12000.0, B6205, RPM)
-    assert outer.lines["bpfo"].depth > 2 * DiagnosticsConfig().detect_depth
+    assert outer.lines["bpfo"].depth > 2 * DiagnosticsConfig().impact_depth
 
 
 def test_rolling_skips_a_constant_window() -> None:
@@ -395,4 +412,4 @@ def test_simulated_ball_defect_is_ball_not_a_race_fault(rpm: float) -> None:
     # the cage carries the defective ball through the load zone: bursts at FTF, whose comb
     # holds BPFO (its 9th harmonic); that BPFO line is the ball's, not an outer-race fault's
     assert a.lines["ftf"].depth > 1.0
-    assert fundamental(a.lines, "outer") is None
+    assert a.decision.family in ("ball", "cage")

@@ -8,20 +8,21 @@ spectrum in ``u^2``, frequencies in Hz, durations in s, and every ratio is dimen
 The pieces, in the order :func:`analyze` applies them, each in its own module:
 
 1. **Spectrum** (:mod:`~bearing_ros.analysis.spectra`): the Welch amplitude spectrum, scaled so
-   that a sinusoid of amplitude ``a`` reads ``a``.
-2. **Band** (:mod:`~bearing_ros.analysis.kurtogram`): the band of largest spectral kurtosis in
-   the fast kurtogram, guarded (:func:`candidate_bands`, :func:`band_quality`): the default
-   resonance band is demodulated too and the band whose fault lines stand higher above their
-   background is kept.
-3. **Envelope** (:mod:`~bearing_ros.analysis.spectra`): the squared envelope spectrum of the
+   that a sinusoid of amplitude ``a`` reads ``a``; and the window's own FFT.
+2. **Shaft** (:mod:`~bearing_ros.analysis.speed`): the shaft comb in the raw spectrum near the
+   stated speed; where it is not, where the signal's shaft lines are (the input check).
+3. **Bands** (:mod:`~bearing_ros.analysis.kurtogram`): the kurtogram cells of largest spectral
+   kurtosis and the default resonance band (:func:`~bearing_ros.analysis.kurtogram.
+   search_bands`).
+4. **Envelopes** (:mod:`~bearing_ros.analysis.spectra`): the squared envelope spectrum of each
    band (or, when a speed channel varies, its order spectrum).
-4. **Fault lines** (:mod:`~bearing_ros.analysis.lines`, :mod:`~bearing_ros.analysis.speed`): the
-   kinematic lines, their harmonics and sidebands against their local background, searched
-   again at the shaft speed they refine.
-5. **Indicators** (:mod:`~bearing_ros.analysis.indicators`): RMS, kurtosis, crest factor, peak,
-   spectral entropy and centroid.
+5. **Evidence** (:mod:`~bearing_ros.analysis.evidence`, :mod:`~bearing_ros.analysis.lines`):
+   every fault family's best-aligned comb over the bands, against the alignment null.
 6. **Decision** (:mod:`~bearing_ros.analysis.decision`): none / outer / inner / ball / unknown
-   with a confidence, from each family's fundamental and its confirming lines.
+   with a confidence, the speed used and the input check.
+7. **Features** (:mod:`~bearing_ros.analysis.indicators`, :func:`~bearing_ros.analysis.lines.
+   measure_lines`): RMS, kurtosis, crest factor, peak, spectral entropy and centroid, and the
+   named envelope lines at the speed used in the band the call rests on.
 
 The settings are :class:`~bearing_ros.analysis.diagnostics_config.DiagnosticsConfig`;
 :class:`~bearing_ros.analysis.rolling.RollingAnalyzer` runs the same analysis on a stream.
@@ -30,21 +31,25 @@ The settings are :class:`~bearing_ros.analysis.diagnostics_config.DiagnosticsCon
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Iterable
 
 import numpy as np
 from scipy import fft as sfft
 
 from ..physics.bearing import Bearing, FaultFrequencies, fault_frequencies
 from . import order
-from .decision import FAULT_FUNDAMENTALS, FaultDecision, decide_fault
+from .decision import FaultDecision, decide
 from .diagnostics_config import DiagnosticsConfig
+from .evidence import Evidence, envelope_evidence, evidence_from_spectra
 from .indicators import INDICATORS, Moments, indicators
-from .kurtogram import default_resonance_band, kurtogram
-from .lines import Line, first_pass, line_names
+from .kurtogram import search_bands
+from .lines import Line, line_names, measure_lines
 from .spectra import (Spectrum, amplitude_spectrum, check_signal, envelope_order_spectrum,
                       squared_envelope_spectrum)
-from .speed import fault_lines
+from .speed import KNOWN, Shaft, find_shaft
+
+ENVELOPE_TOP_HZ = 1700.0
+"""The envelope spectra searched reach this at 1800 rpm (more in proportion above), Hz."""
+
 
 def feature_names() -> tuple[str, ...]:
     """Every key of :attr:`Analysis.features`, the single list the reports and JSON use."""
@@ -59,10 +64,10 @@ class Analysis:
     Attributes:
         features: the indicators, ``shaft_hz_measured``, the demodulation band and
             ``<line>_amp`` / ``<line>_ratio`` for every line (keys: :func:`feature_names`).
-        lines: the envelope lines by name.
-        decision: the fault call from the lines.
-        band_hz: the demodulation band used, Hz.
-        band_source: ``fixed``, ``kurtogram`` or ``resonance`` (the guard's default band).
+        lines: the named envelope lines (at the speed used, in the band the call rests on).
+        decision: the fault call from the combs, the speed used and the input check.
+        band_hz: the band of the call's comb (or of the most significant one), Hz.
+        band_source: ``fixed``, ``kurtogram`` or ``resonance`` (the default resonance band).
         spectrum: Welch amplitude spectrum, signal units.
         envelope: squared envelope spectrum, signal units squared.
         fault_hz: the kinematic frequencies at the measured speed, Hz.
@@ -80,8 +85,11 @@ class Analysis:
     end_sample: int = 0
     order_tracked: bool = False
     """True when the envelope was resampled to shaft angle (:func:`envelope_order_spectrum`):
-    the speed channel varied by more than the line search's ``tolerance`` in the window; the
-    envelope's axis is then order times the mean shaft speed, Hz."""
+    the speed channel varied by more than ``family_slip`` in the window; the envelope's axis is
+    then order times the mean shaft speed, Hz."""
+    shaft: Shaft = KNOWN
+    """The shaft search of the window (:func:`~bearing_ros.analysis.speed.find_shaft`; known
+    with a speed channel): a stream reuses its wide search (``analyze(..., wide=)``)."""
 
 
 def min_duration_s(freqs: FaultFrequencies, config: DiagnosticsConfig) -> float:
@@ -89,52 +97,36 @@ def min_duration_s(freqs: FaultFrequencies, config: DiagnosticsConfig) -> float:
     return max(2 * config.segment_s, 10.0 / max(freqs.bpfo_hz, 1e-9))
 
 
-def band_quality(first: Iterable[Line]) -> float:
-    """How far the best fault fundamental of a :func:`~bearing_ros.analysis.lines.first_pass`
-    stands above its background (the guard's measure)."""
-    fundamentals = {name for names in FAULT_FUNDAMENTALS.values() for name in names}
-    return max(ln.ratio for ln in first if ln.name in fundamentals)
-
-
-def candidate_bands(x: np.ndarray, fs_hz: float, freqs: FaultFrequencies,
-                    config: DiagnosticsConfig, x_fft: np.ndarray) -> list[tuple[str, tuple]]:
-    """The bands to demodulate: the fixed one, or the kurtogram's and the guard's default.
-
-    A kurtogram band must be at least twice as wide as the highest envelope line searched (2
-    BPFI), and start above it, so that the lines and their sidebands survive demodulation.
-    """
-    if config.band_hz is not None:
-        return [("fixed", config.band_hz)]
-    nyquist = fs_hz / 2
-    highest = 2 * max(freqs.bpfi_hz, freqs.bpfo_hz, 2 * freqs.bsf_hz + freqs.ftf_hz)
-    resonance = config.resonance_band_hz or default_resonance_band(fs_hz)
-    resonance = (resonance[0], min(resonance[1], 0.98 * nyquist))
-    out = []
-    try:
-        kg = kurtogram(x, fs_hz, config.kurtogram_level, x_fft, min_width_hz=2 * highest)
-        out.append(("kurtogram", kg.best(min_width_hz=2 * highest, min_low_hz=highest)))
-    except ValueError:  # record too short for a band that wide: the guard's band alone
-        pass
-    out.append(("resonance", resonance))
-    return out
+def _powers(spectra: list[Spectrum], top_hz: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The squared envelope spectra as one array of power rows up to ``top_hz`` (zero beyond a
+    band's own reach), their means and the bin width of the first, Hz."""
+    df = spectra[0].resolution_hz
+    top = int(top_hz / df) + 2
+    rows = np.zeros((len(spectra), top))
+    for row, ses in zip(rows, spectra):
+        a = ses.amplitude[:top]
+        row[:a.size] = a * a
+    return rows, np.array([ses.mean for ses in spectra]), df
 
 
 def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
             config: DiagnosticsConfig = DiagnosticsConfig(), *,
             moments: Moments | None = None, spectrum: Spectrum | None = None,
-            shaft_hz: np.ndarray | None = None) -> Analysis:
-    """Analyse one window of one channel (units of ``x``) at nominal speed ``rpm``.
+            shaft_hz: np.ndarray | None = None, wide: Shaft | None = None) -> Analysis:
+    """Analyse one window of one channel (units of ``x``) at stated speed ``rpm``.
 
     ``moments`` and ``spectrum`` may be given when the caller keeps them incrementally
     (:class:`~bearing_ros.analysis.rolling.RollingAnalyzer`); they must be those of ``x``.
+    ``wide``: the :attr:`Analysis.shaft` of an earlier window of the same stream whose wide
+    search is to be reused (the input check's search over 0.25-4x is a check of the stream's
+    facts, not of the bearing); None searches.
 
     ``shaft_hz``: the measured shaft speed of every sample, rev/s (a speed channel, or
     :func:`~bearing_ros.analysis.order.angle_from_tacho` / :func:`~bearing_ros.analysis.order.
-    track_speed` made into one); it then replaces ``rpm`` as the speed (its mean; not refined
-    from the lines, which a ball defect's cage sidebands would pull by 1 %). When
-    it varies by more than ``config.tolerance`` (``max / min - 1``) the envelope is analysed over
-    shaft angle (:func:`envelope_order_spectrum`: the order domain) and mains lines, which do not
-    stay at one order, are not masked.
+    track_speed` made into one); it then replaces ``rpm`` as the speed (its mean; no shaft
+    search, no input check). When it varies by more than ``config.family_slip`` (``max / min -
+    1``) the envelopes are analysed over shaft angle (:func:`envelope_order_spectrum`: the order
+    domain) and mains lines, which do not stay at one order, are not masked.
 
     Raises:
         ValueError: for a signal that is not 1-D, holds NaN, is too short or is constant, or a
@@ -146,7 +138,7 @@ def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
         speed_ch = order.check_speed(shaft_hz, x.size)
         angle = order.angle_from_speed(speed_ch, fs_hz)
         rpm = 60.0 * float(angle[-1]) / max((speed_ch.size - 1) / fs_hz, 1e-300)
-        tracked = order.speed_variation(speed_ch) > config.tolerance
+        tracked = order.speed_variation(speed_ch) > config.family_slip
     nominal = fault_frequencies(bearing, rpm)
     x = check_signal(x, fs_hz, min_duration_s(nominal, config))
     if moments is None:
@@ -156,22 +148,43 @@ def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
     if spectrum is None:
         spectrum = amplitude_spectrum(x, fs_hz, config.segment_s)
     x_fft = sfft.rfft(x - moments.mean)
-    line_config = replace(config, mains_hz=()) if tracked else config
-    # the kurtogram's band must hold the lines at the fastest speed of the window
-    widest = fault_frequencies(bearing, 60.0 * float(speed_ch.max())) if tracked else nominal
-    best = None
-    for source, band in candidate_bands(x, fs_hz, widest, config, x_fft):
-        if tracked:
+    if shaft_hz is not None:
+        shaft = KNOWN
+    else:
+        orders = (nominal.bpfo_hz / nominal.fr_hz, nominal.bpfi_hz / nominal.fr_hz)
+        shaft = find_shaft(x_fft.real ** 2 + x_fft.imag ** 2, fs_hz / x.size, rpm, config,
+                           orders, wide=wide is None)
+        if wide is not None and not shaft.found:
+            shaft = replace(shaft, wide_factor=wide.wide_factor, wide_log10_p=wide.wide_log10_p)
+    if config.band_hz is not None:
+        bands, source = [config.band_hz], ["fixed"]
+    else:
+        # with a speed channel every cell (the speed is known: no joint search to pay for; the
+        # research's run-up ball windows were judged so)
+        bands = search_bands(x, fs_hz, None if shaft_hz is not None else config.bands,
+                             config.resonance_band_hz, x_fft)
+        source = ["kurtogram"] * (len(bands) - 1) + ["resonance"]
+    if tracked:
+        spectra = []
+        for band in bands:
             ses, mean_hz = envelope_order_spectrum(x, fs_hz, band, angle, x_fft)
-            nominal = fault_frequencies(bearing, 60.0 * mean_hz)
-        else:
-            ses = squared_envelope_spectrum(x, fs_hz, band, x_fft)
-        first = first_pass(ses, nominal, line_config)
-        quality = band_quality(first)
-        if best is None or quality > best[0]:
-            best = (quality, source, band, ses, first)
-    _, source, band, ses, first = best
-    lines, speed = fault_lines(ses, nominal, line_config, refine=shaft_hz is None, first=first)
+            spectra.append(ses)
+        nominal = fault_frequencies(bearing, 60.0 * mean_hz)
+        config = replace(config, mains_hz=())
+    else:
+        spectra = [squared_envelope_spectrum(x, fs_hz, band, x_fft) for band in bands]
+    powers, means, df = _powers(spectra, ENVELOPE_TOP_HZ * max(1.0, nominal.fr_hz * 60 / 1800))
+    if shaft_hz is not None:
+        ev = Evidence(shaft, envelope_evidence(powers, means, df, nominal, shaft, config),
+                      nominal)
+    else:
+        ev = evidence_from_spectra(shaft, powers, means, df, nominal, config)
+    decision = decide(ev, config)
+    row = ev.families[decision.family].comb.band if decision.family else \
+        min(ev.families.values(), key=lambda e: e.log10_p).comb.band
+    ses, band = spectra[row], bands[row]
+    speed = decision.speed_factor
+    lines = measure_lines(ses, nominal, speed, config.mains_hz, config.mains_tolerance)
     features = indicators(moments, spectrum, config.centroid_band_hz)
     features["shaft_hz_measured"] = speed * nominal.fr_hz
     features["band_low_hz"], features["band_high_hz"] = float(band[0]), float(band[1])
@@ -179,5 +192,5 @@ def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
         features[f"{name}_amp"] = line.amplitude
         features[f"{name}_ratio"] = line.ratio
     measured = fault_frequencies(bearing, speed * nominal.fr_hz * 60.0)
-    return Analysis(features, lines, decide_fault(lines, config), (float(band[0]), float(band[1])),
-                    source, spectrum, ses, measured, x.size, tracked)
+    return Analysis(features, lines, decision, (float(band[0]), float(band[1])), source[row],
+                    spectrum, ses, measured, x.size, tracked, shaft)

@@ -40,7 +40,7 @@ none is given: where the rig departs from the model in ways a constant offset do
 one. A window of another condition than the baseline's is estimated without it.
 
 **Fault.** The envelope lines decide the fault
-(:func:`~bearing_ros.analysis.decision.decide_fault`). One physical effect needs the model: a
+(:func:`~bearing_ros.analysis.decision.decide`). One physical effect needs the model: a
 healthy bearing with clearance vibrates at the ball-pass frequency (varying compliance), and in this
 model each ball entering the load zone excites the structural resonances, so a healthy simulated
 bearing shows BPFO lines in its envelope spectrum. An ``outer`` call (or ``unknown`` leaning to
@@ -108,7 +108,7 @@ estimated, and a baseline may be taken, only for these)."""
 REPORT_FIELDS: tuple[str, ...] = ("fault", "fault_confidence", "clearance_um", "clearance_um_low",
                                   "clearance_um_high", "iso_class", "health", "features",
                                   "spall_width_mm", "spall_width_mm_low", "spall_width_mm_high",
-                                  "weights")
+                                  "weights", "inputs")
 """Keys of :meth:`HealthReport.to_dict`, in order (the ``analyze --json`` object and the monitor's
 diagnostic values); the feature keys are :func:`~bearing_ros.analysis.diagnostics.feature_names`."""
 
@@ -236,6 +236,9 @@ class HealthReport:
         weights: each inverted indicator's weight in the clearance estimate (share of the Fisher
             information, nuisances included; empty without a fit).
         baseline: this window taken as a baseline (:func:`fit_baseline`; None otherwise).
+        inputs: the input check of the window (:func:`~bearing_ros.analysis.decision.
+            input_check`): ``ok``, ``speed not measured`` or ``contradicted: <reason>`` (then
+            no clearance is given).
     """
 
     fault: str
@@ -257,6 +260,7 @@ class HealthReport:
     spall_width_mm_high: float = math.nan
     weights: dict[str, float] = field(default_factory=dict)
     baseline: Baseline | None = None
+    inputs: str = "ok"
 
     def to_dict(self) -> dict[str, Any]:
         """The :data:`REPORT_FIELDS` as plain JSON values (NaN becomes ``None``)."""
@@ -296,6 +300,10 @@ def assess(analysis: Analysis, point: OperatingPoint, calibrator: Calibrator,
     fault, confidence = decision.fault, decision.confidence
     notes: list[str] = []
     unknown = ClearanceEstimate(math.nan, math.nan, math.nan, math.nan, False)
+    if decision.contradicted:  # the stated sample rate or speed is not the signal's
+        level, reasons = health_level(fault, confidence, math.nan, point.bearing)
+        return _report(analysis, fault, confidence, unknown, level,
+                       reasons + [f"inputs {decision.inputs}: no clearance"], point, end_sample)
     if not use_model or analysis.order_tracked:
         level, reasons = health_level(fault, confidence, math.nan, point.bearing)
         why = ("the speed varies in the window: fault lines over shaft angle (orders), no "
@@ -387,7 +395,8 @@ def _report(analysis: Analysis, fault: str, confidence: float, est: ClearanceEst
         envelope_amplitude=analysis.envelope.amplitude, line_fault=analysis.decision.fault,
         reasons=tuple(reasons), model_fit=est.reduced_cost, end_sample=end_sample,
         spall_width_mm=est.width_mm, spall_width_mm_low=est.width_low_mm,
-        spall_width_mm_high=est.width_high_mm, weights=est.weights)
+        spall_width_mm_high=est.width_high_mm, weights=est.weights,
+        inputs=analysis.decision.inputs)
 
 
 def fit_baseline(report: HealthReport, features: Mapping[str, float], point: OperatingPoint,

@@ -8,10 +8,10 @@ Gaussian noise), whatever the unit of the signal.
 levels 0, 1, 1.6, 2, 2.6, ...: ``2^k`` and ``3 2^(k-1)`` equal bands over ``[0, fs/2]``). The
 filter bank is the ideal one, realised in the frequency domain (a band's bins of one FFT,
 inverse-transformed at the band's own rate) rather than Antoni's quasi-analytic FIR tree; the band
-partition and the statistic (``E|c|^4 / E^2|c|^2 - 2``) are his. The choice is known to pick poor
-bands on some real records, so :func:`~bearing_ros.analysis.diagnostics.analyze` guards it: it
-also demodulates :func:`default_resonance_band` and keeps the band whose fault lines stand higher
-above their background.
+partition and the statistic (``E|c|^4 / E^2|c|^2 - 2``) are his. The band of largest kurtosis is
+known to be a poor choice on some real records, so the analysis searches a few
+(:func:`search_bands`: the cells of largest kurtosis and :func:`default_resonance_band`) and
+each fault family takes the band where its comb is most significant.
 """
 
 from __future__ import annotations
@@ -106,3 +106,40 @@ def default_resonance_band(fs_hz: float) -> tuple[float, float]:
     kHz modes at 25.6 kHz.
     """
     return fs_hz / 6.0, 0.4 * fs_hz
+
+
+CELL_MIN_WIDTH_HZ = 1000.0
+"""Narrowest kurtogram cell searched, Hz (its envelope must hold the fault lines' combs)."""
+
+CELL_MIN_LOW_HZ = 300.0
+"""Lowest low edge of a cell searched, Hz (below it the shaft's own harmonics)."""
+
+CELL_MAX_HIGH = 0.4
+"""Highest high edge of a cell searched, times the sample rate (the anti-alias roll-off)."""
+
+CELL_LEVEL = 7
+"""Deepest kurtogram level searched (the width limit ends it first at the usual rates)."""
+
+
+def search_bands(x: np.ndarray, fs_hz: float, count: int | None,
+                 resonance_hz: tuple[float, float] | None = None,
+                 x_fft: np.ndarray | None = None) -> list[tuple[float, float]]:
+    """The bands whose envelopes are searched for the fault families, Hz: the ``count`` (None:
+    all) kurtogram cells of largest spectral kurtosis among those at least
+    :data:`CELL_MIN_WIDTH_HZ` wide, from :data:`CELL_MIN_LOW_HZ` to :data:`CELL_MAX_HIGH` fs
+    (in the kurtogram's order: by level, then by frequency), and last the resonance band
+    (``resonance_hz``, default :func:`default_resonance_band`, capped at CELL_MAX_HIGH fs).
+    Chosen on the real records: 3 cells did best (1, 3, 6 and all compared; research r20)."""
+    top = CELL_MAX_HIGH * fs_hz
+    res = resonance_hz or default_resonance_band(fs_hz)
+    res = (res[0], min(res[1], top))
+    cells, sks = [], []
+    kg = kurtogram(x, fs_hz, CELL_LEVEL, x_fft, min_width_hz=CELL_MIN_WIDTH_HZ)
+    for li, row in enumerate(kg.kurtosis):
+        for i in range(row.size):
+            lo, hi = kg.band(li, i)
+            if lo >= CELL_MIN_LOW_HZ and hi <= top + 1e-6:
+                cells.append((lo, hi))
+                sks.append(float(row[i]))
+    order = np.sort(np.argsort(-np.asarray(sks), kind="stable")[:count])  # ([:None]: all)
+    return [cells[i] for i in order] + [res]

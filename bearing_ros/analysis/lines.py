@@ -1,33 +1,300 @@
-"""The envelope lines: what is measured (:class:`Line`), where (:func:`nominal_lines`,
-:data:`SIDEBANDS`) and how (:class:`LineSearch`: a peak search with the mains masked and a median
-background).
+"""The lines of a spectrum and their statistics: the normalised power (:func:`normalised`), the
+alignment null of a comb (:class:`LineField`, :class:`Comb`), the fault families' combs
+(:class:`Family`, :func:`families`, :func:`forest`), and the named lines the features report
+(:class:`Line`, :func:`measure_lines`).
 
-Pure NumPy. Frequencies in Hz; a line's amplitude is in the unit of the spectrum it was found in
-(the squared envelope spectrum: the signal's unit squared), its ratio to the background and its
-depth are dimensionless; tolerances are relative to the line's frequency.
+Pure NumPy. Frequencies in Hz; powers in the unit of the spectrum they come from; ``q``, p-values,
+ratios and depths are dimensionless; tolerances are relative to a line's frequency.
 
-The lines are the amplitude of fr, FTF, BPFO, BPFI, BSF and their second harmonics, the
-inner-race sidebands BPFI -/+ fr and the cage sidebands 2 BSF -/+ FTF, each also as a ratio to the
-local background (median of the envelope spectrum around the line). Bins within
-``mains_tolerance`` (0.2 %, at least the nearest bin) of a harmonic of the mains (50 and 60 Hz)
-are never taken as a bearing line (:func:`mains_mask`), so a mains line 1 % from BPFI is not
-called a fault; a bearing line closer than that to a mains harmonic is lost with it (set
-``mains_hz=()`` where there is no mains pick-up). The search of every line with the refinement of
-the shaft speed, :func:`~bearing_ros.analysis.speed.fault_lines`, weighs the fault families'
-evidence and so lives beside it, in :mod:`~bearing_ros.analysis.speed`.
+- **Normalised power.** One periodogram bin of Gaussian noise (the raw spectrum ``|rfft|^2``, or
+  the squared envelope spectrum: one FFT of the whole window) has two degrees of freedom, so it
+  is exponential: ``q = P / (running median / ln 2)`` is Exp(1) where the spectrum is locally
+  flat.
+- **Alignment null.** Real spectra are full of machine lines; against Gaussian noise each would
+  be "significant". A comb slot (the two bins bracketing its position) gets the p-value
+  ``u = min(1, 2 S(q))``, ``S(q)`` the share of the spectrum's bins holding a line (a local
+  maximum) at least as strong: how likely a slot put at random meets such a line *in this
+  spectrum*. Beyond the population's top 1 % the empirical tail goes on as an exponential (peaks
+  over threshold with shape 0, the exact tail of Gaussian noise; scale: the median excess over
+  ln 2), so a line far above every other counts as such.
+- **Comb.** Fisher's ``X = -2 sum ln u`` is chi-square with ``2 J`` degrees of freedom
+  (:func:`chi2_log10_tail`, exact), the strongest line counting no more than the second (one line
+  is no comb), and zero unless the lines a comb at 2x or 3x the spacing lacks carry evidence by
+  themselves (tail <= :data:`ODD_LINE_TAIL`: no sub-harmonic comb). The speed factor maximises
+  ``X`` over its range in steps of half a bin at the top line; the tail is multiplied by the
+  number of independent speeds (Bonferroni).
+
+Constants of the families (lines, forests; their origin: research r20, table 3.2 and 3.5) are
+module constants, not settings. Bins within ``mains_tolerance`` of a harmonic of the mains are
+never lines (:func:`mains_mask`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Sequence
 
 import numpy as np
+from scipy.ndimage import median_filter
 
 from ..physics.bearing import FaultFrequencies
-from .diagnostics_config import DiagnosticsConfig
 from .spectra import Spectrum
+
+LN2 = math.log(2.0)
+
+ODD_LINE_TAIL = 0.01
+"""Fisher tail the lines a comb at 2x (3x) the spacing lacks must reach by themselves
+(convention; needed by HIT-SM SB_Normal_600, whose 1200-rpm lines fit a 600-rpm BPFO comb's even
+harmonics)."""
+
+POT_SHARE = 0.01
+"""Share of the line population beyond which its tail is the exponential (peaks over threshold
+convention)."""
+
+SLOT_BINS = 2
+"""Bins of a comb slot: a line at a fractional bin leaks into the two bins bracketing it."""
+
+# --- statistics ---------------------------------------------------------------------------------
+
+
+def normalised(power: np.ndarray, half_width: int) -> np.ndarray:
+    """``q = P / (running median / ln 2)`` along the last axis (``2 half_width + 1`` bins): Exp(1)
+    where ``P`` is locally the periodogram of Gaussian noise."""
+    rows = power.reshape(-1, power.shape[-1])
+    # row by row: scipy's filter with a (1, k) footprint is some 10x slower than k on 1-D
+    bg = np.array([median_filter(r, size=2 * half_width + 1, mode="nearest") for r in rows])
+    return power / np.maximum(bg.reshape(power.shape) / LN2, np.finfo(float).tiny)
+
+
+def chi2_log10_tail(x: float, dof: int) -> float:
+    """log10 of the upper tail of the chi-square law with an even ``dof`` at ``x``: exactly
+    ``exp(-x/2) sum_{k < dof/2} (x/2)^k / k!``, without underflow."""
+    half = 0.5 * max(x, 0.0)
+    if half == 0.0:
+        return 0.0
+    terms = [k * math.log(half) - math.lgamma(k + 1) for k in range(dof // 2)]
+    top = max(terms)
+    return (-half + top + math.log(sum(math.exp(t - top) for t in terms))) / math.log(10.0)
+
+
+@functools.lru_cache(maxsize=256)
+def chi2_quantile(p: float, dof: int) -> float:
+    """The ``x`` at which the chi-square tail with ``dof`` degrees of freedom is ``p``."""
+    from scipy.stats import chi2
+    return float(chi2.isf(p, dof))
+
+
+@dataclass
+class Comb:
+    """The best-aligned comb of one family in one spectrum.
+
+    Attributes:
+        family: its name. speed: factor on the family's frequency at the stated speed.
+        freqs_hz: where each line was taken, Hz. q: their normalised power. u: their p-values.
+        x: Fisher's statistic. log10_tail: its chi-square tail (one speed), log10.
+        trials: independent speeds searched. band: row of the band (envelope combs).
+    """
+
+    family: str
+    speed: float
+    freqs_hz: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    x: float
+    log10_tail: float
+    trials: float
+    band: int = -1
+
+    @property
+    def log10_p(self) -> float:
+        """log10 of the tail times the speeds searched."""
+        return min(0.0, self.log10_tail + math.log10(self.trials))
+
+
+class LineField:
+    """Normalised spectra ``q`` (rows: one per band; bin width ``df``, Hz) and the tail ``S(q)``
+    of each row's line population over ``[lo_hz, hi_hz)``, ``masked`` bins (1-D, every row) set
+    to 0 (see the module docstring). The rows are searched at once (:meth:`comb`)."""
+
+    def __init__(self, q: np.ndarray, df: float, lo_hz: float, hi_hz: float,
+                 masked: np.ndarray | None = None) -> None:
+        q = np.atleast_2d(q)
+        self.q = q if masked is None else np.where(masked, 0.0, q)
+        self.df = df
+        n = q.shape[1]
+        self.lo, self.hi = max(1, int(lo_hz / df)), min(n - 1, int(hi_hz / df) + 1)
+        self._population(None)
+
+    def _population(self, out: np.ndarray | None) -> None:
+        """Per row the local maxima of the bins in range not in ``out`` (rows x bins; a line
+        leaks into its neighbour bins: it is one line); ``n`` the bins in range."""
+        lo, hi = self.lo, self.hi
+        seg = self.q[:, lo - 1:hi + 1]
+        vals = seg[:, 1:-1]
+        keep = (vals >= seg[:, :-2]) & (vals >= seg[:, 2:])
+        if out is not None:
+            keep &= ~out[:, lo:hi]
+        rows = self.q.shape[0]
+        self.sorted = [np.sort(vals[b][keep[b]]) for b in range(rows)]
+        self.n = np.full(rows, max(1, hi - lo)) if out is None else \
+            np.maximum(1, hi - lo - out[:, lo:hi].sum(axis=1))
+        self.q_t, self.s_t, self.beta = np.zeros(rows), np.zeros(rows), np.ones(rows)
+        for b, s in enumerate(self.sorted):
+            k = max(5, int(round(POT_SHARE * s.size)))
+            k = min(k, max(1, s.size - 1))
+            self.q_t[b] = float(s[-k - 1]) if s.size > k else 0.0
+            self.s_t[b] = k / self.n[b]
+            if s.size:
+                self.beta[b] = max(1.0, float(np.median(s[-k:] - self.q_t[b])) / LN2)
+
+    def without(self, bins: np.ndarray) -> "LineField":
+        """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
+        out = LineField.__new__(LineField)
+        out.q, out.df, out.lo, out.hi = self.q, self.df, self.lo, self.hi
+        out._population(bins)
+        return out
+
+    def tail(self, q: np.ndarray) -> np.ndarray:
+        """``S(q)`` of each row for ``q`` (rows x ...): the empirical share of lines at least
+        ``q``, the exponential beyond the top :data:`POT_SHARE`."""
+        out = np.empty(q.shape)
+        for b, s in enumerate(self.sorted):
+            above = s.size - np.searchsorted(s, q[b], side="left")
+            emp = np.maximum(above, 1) / self.n[b]
+            pot = self.s_t[b] * np.exp(-np.maximum(q[b] - self.q_t[b], 0.0) / self.beta[b])
+            out[b] = np.where(q[b] > self.q_t[b], np.minimum(pot, emp), emp)
+        return out
+
+    def comb(self, family: str, multiples: np.ndarray, f0_hz: float,
+             speed_lo: float | np.ndarray, speed_hi: float | np.ndarray,
+             exclude: np.ndarray | None = None, odd_tail: float = 0.0,
+             index: np.ndarray | None = None,
+             forbid: Sequence[tuple[float, float]] = ()) -> list[Comb]:
+        """Each row's best comb of lines at ``multiples * speed * f0_hz`` over the speed
+        factors ``speed_lo .. speed_hi`` (where they are arrays, one speed per row); ``exclude``:
+        bins never a line; ``odd_tail`` > 0: a speed counts only where the lines whose harmonic
+        ``index`` (default: the rounded multiples) a comb at 2x / 3x the spacing lacks reach
+        that tail by themselves; ``forbid``: speed ranges another explanation owns."""
+        df, rows = self.df, self.q.shape[0]
+        top = float(multiples.max()) * f0_hz
+        if np.ndim(speed_lo):  # one speed per row
+            speeds = np.asarray(speed_lo, dtype=float)[:, None]
+            trials = 1.0
+        else:
+            step = df / (2.0 * top)
+            grid = np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo \
+                else np.array([speed_lo])
+            speeds = np.broadcast_to(grid, (rows, grid.size))
+            trials = max(1.0, (speed_hi - speed_lo) * top / df)
+        first = np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int)
+        first = np.clip(first, 1, self.q.shape[1] - 2)
+        r = np.arange(rows)[:, None, None]
+        v0, v1 = self.q[r, first], self.q[r, first + 1]
+        if exclude is not None:
+            v0, v1 = np.where(exclude[first], 0.0, v0), np.where(exclude[first + 1], 0.0, v1)
+        second = v1 > v0  # (the first of two equal bins)
+        qbest, bins = np.where(second, v1, v0), first + second
+        u = np.minimum(1.0, SLOT_BINS * self.tail(qbest))
+        e = -np.log(np.maximum(u, 1e-300))
+        if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
+            top2 = np.sort(e, axis=2)[:, :, -2:]
+            x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
+        else:
+            x = np.zeros(e.shape[:2])
+        if odd_tail > 0:
+            h = np.rint(multiples) if index is None else index
+            whole = np.isclose(multiples, np.rint(multiples)) if index is None \
+                else np.ones(h.size, dtype=bool)
+            for k in (2, 3):
+                off = (h % k != 0) & whole
+                if off.any() and (h >= k).any():
+                    limit = chi2_quantile(odd_tail, 2 * int(off.sum()))
+                    x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
+        for a, b in forbid:
+            x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
+        best = np.argmax(x, axis=1)
+        out = []
+        for b, i in enumerate(best):
+            out.append(Comb(family, float(speeds[b, i]), bins[b, i] * df, qbest[b, i], u[b, i],
+                            float(x[b, i]), chi2_log10_tail(float(x[b, i]),
+                                                            2 * multiples.size), trials, b))
+        return out
+
+
+# --- the fault families -------------------------------------------------------------------------
+
+FAMILY_CALL = {"outer": "outer", "inner": "inner", "ball": "ball", "cage": "ball"}
+"""The fault each family's comb points to: the cage comb (FTF harmonics) is a ball defect's (the
+cage carries the defective ball through the load zone once per revolution)."""
+
+KIN = {"cage": ("ball",), "ball": ("cage",)}
+"""Families whose forests are one defect's (a ball defect's strikes and their bursts at the cage
+rate): a family's line population leaves out its kin's forest too."""
+
+
+@dataclass(frozen=True)
+class Family:
+    """A family's lines ``h f0 + j fm``: fundamental ``f0_hz`` and modulation ``fm_hz`` at the
+    stated speed; ``forest_orders`` sideband orders of its own line forest; ``shaft_lines``: the
+    shaft harmonics belong to its forest (the defect turns with the shaft)."""
+
+    name: str
+    f0_hz: float
+    fm_hz: float
+    h: np.ndarray
+    j: np.ndarray
+    forest_orders: int
+    shaft_lines: bool
+
+    @property
+    def multiples(self) -> np.ndarray:
+        return self.h + self.j * self.fm_hz / self.f0_hz
+
+
+def _lines(harmonics: int, sidebands: dict[int, int] | None = None
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(h, j) of harmonics 1..harmonics and, per harmonic in ``sidebands``, orders -k..k."""
+    h, j = list(range(1, harmonics + 1)), [0] * harmonics
+    for hh, orders in (sidebands or {}).items():
+        for jj in range(1, orders + 1):
+            h += [hh, hh]
+            j += [-jj, jj]
+    return np.array(h, dtype=float), np.array(j, dtype=float)
+
+
+def families(nom: FaultFrequencies) -> dict[str, Family]:
+    """The four families (research r20, table 3.2): BPFO h = 1..8 (forest: +/- 2 FTF, uneven
+    balls); BPFI h = 1..6 and BPFI +/- fr at h = 1..3 (forest: +/- 3 fr and the shaft
+    harmonics); the ball strike rate 2 BSF (a spot meets both races once per spin) h = 1..4 with
+    +/- 1, 2 FTF at h = 1, 2 (forest: +/- 4 FTF, the load zone windows the strikes at the cage
+    rate); the cage FTF h = 1..6."""
+    return {
+        "outer": Family("outer", nom.bpfo_hz, nom.ftf_hz, *_lines(8), 2, False),
+        "inner": Family("inner", nom.bpfi_hz, nom.fr_hz, *_lines(6, {1: 1, 2: 1, 3: 1}), 3,
+                        True),
+        "ball": Family("ball", 2 * nom.bsf_hz, nom.ftf_hz, *_lines(4, {1: 2, 2: 2}), 4, False),
+        "cage": Family("cage", nom.ftf_hz, nom.ftf_hz, *_lines(6), 0, False),
+    }
+
+
+def forest(fam: Family, speed: float, f_hi: float, fr_hz: float, shaft: bool = True,
+           orders: int | None = None) -> np.ndarray:
+    """Every position of the family's line forest at speed factor ``speed`` below ``f_hi``, Hz:
+    its harmonics with ``orders`` sideband orders (default its forest's) and, for a family that
+    turns with the shaft and ``shaft``, the shaft harmonics of ``fr_hz``."""
+    f0, fm = fam.f0_hz * speed, fam.fm_hz * speed
+    orders = fam.forest_orders if orders is None else orders
+    hs = np.arange(1, int(f_hi / f0) + 2)[:, None]
+    js = np.arange(-orders, orders + 1)[None, :]
+    pos = (hs * f0 + js * fm).ravel()
+    if fam.shaft_lines and shaft:
+        pos = np.r_[pos, np.arange(1, int(f_hi / fr_hz) + 2) * fr_hz]
+    return pos[(pos > 0) & (pos < f_hi)]
+
+
+# --- the named lines of the features ------------------------------------------------------------
 
 LINE_FAMILIES: tuple[str, ...] = ("fr", "ftf", "bpfo", "bpfi", "bsf")
 """Kinematic frequencies whose envelope lines are measured (harmonics 1 and 2 of each)."""
@@ -37,6 +304,16 @@ SIDEBANDS: tuple[tuple[str, str, str, int], ...] = (
     ("bsf2_sbl", "bsf2", "ftf", -1), ("bsf2_sbu", "bsf2", "ftf", +1),
 )
 """Sidebands as (name, carrier line, modulating family, sign): BPFI -/+ fr, 2 BSF -/+ FTF."""
+
+LINE_TOLERANCE = 0.005
+"""Half-width of a named line's search around its position at the speed used, relative."""
+
+BACKGROUND_WIDTH = 0.1
+"""Half-width of a named line's background window (median), relative (at least 15 bins)."""
+
+CARRIER_RATIO = 3.0
+"""Ratio above which a carrier's peak (rather than its expected position) centres its
+sidebands' search."""
 
 
 def line_names() -> tuple[str, ...]:
@@ -89,23 +366,23 @@ def mains_mask(freqs_hz: np.ndarray, mains_hz: Sequence[float], tolerance: float
 
 
 class LineSearch:
-    """Peak search in one spectrum, up to ``f_max_hz``, with masked mains bins (:func:`mains_mask`)
-    and a median background."""
+    """Peak search in one spectrum, up to ``f_max_hz``, with masked mains bins (:func:`mains_mask`
+    of ``mains_hz``, ``mains_tolerance``) and a median background."""
 
-    def __init__(self, spectrum: Spectrum, config: DiagnosticsConfig, f_max_hz: float) -> None:
+    def __init__(self, spectrum: Spectrum, f_max_hz: float, mains_hz: Sequence[float] = (),
+                 mains_tolerance: float = 0.0) -> None:
         self.df = spectrum.resolution_hz
         top = min(spectrum.freqs_hz.size, int(f_max_hz / self.df) + 2)
         self.f = spectrum.freqs_hz[:top]
         self.a = spectrum.amplitude[:top]
-        self.config = config
         self.mean = spectrum.mean
-        self.masked = mains_mask(self.f, config.mains_hz, config.mains_tolerance, self.df)
+        self.masked = mains_mask(self.f, mains_hz, mains_tolerance, self.df)
         self.floor = max(float(spectrum.amplitude.max()) * 1e-12, np.finfo(float).tiny)
 
     def peak(self, name: str, f0: float, tolerance: float) -> Line:
         """The highest unmasked bin within ``tolerance`` (relative, at least 1.5 bins) of ``f0``
         Hz, as the :class:`Line` ``name`` (ratio to the upper median within
-        ``background_width``, at least 15 bins; zeros where nothing is found)."""
+        :data:`BACKGROUND_WIDTH`, at least 15 bins; zeros where nothing is found)."""
         half = max(tolerance * f0, 1.5 * self.df)
         lo = max(1, int(math.ceil((f0 - half) / self.df)))
         hi = min(self.f.size, int(math.floor((f0 + half) / self.df)) + 1)
@@ -115,7 +392,7 @@ class LineSearch:
         i = lo + int(np.argmax(cand))
         if not np.isfinite(cand[i - lo]):  # the whole window sits on a mains harmonic
             return Line(name, f0, f0, 0.0, 0.0, 0.0, self.df)
-        bw = max(self.config.background_width * f0, 15 * self.df)
+        bw = max(BACKGROUND_WIDTH * f0, 15 * self.df)
         b_lo = max(1, int(math.ceil((f0 - bw) / self.df)))
         b_hi = min(self.f.size, int(math.floor((f0 + bw) / self.df)) + 1)
         around = self.a[b_lo:b_hi]
@@ -133,37 +410,23 @@ def nominal_lines(freqs: FaultFrequencies) -> dict[str, float]:
             for fam in LINE_FAMILIES for h in (1, 2)}
 
 
-def line_search(ses: Spectrum, freqs: FaultFrequencies, config: DiagnosticsConfig) -> LineSearch:
-    """The :class:`LineSearch` of an envelope spectrum that reaches every line of ``freqs``: the
-    highest nominal line with its search and background windows, an fr sideband beyond, and 20
-    bins."""
+
+
+def measure_lines(spectrum: Spectrum, freqs: FaultFrequencies, speed: float = 1.0,
+                  mains_hz: Sequence[float] = (), mains_tolerance: float = 0.0,
+                  tolerance: float = LINE_TOLERANCE) -> dict[str, Line]:
+    """Every line of :func:`line_names` in ``spectrum``, searched within ``tolerance`` of its
+    position at speed factor ``speed`` (on ``freqs``, the kinematic frequencies at the stated
+    speed); a sideband around its carrier's peak where the carrier reaches
+    :data:`CARRIER_RATIO`, else around its expected position. These are the features' lines; the
+    fault call rests on the combs (:mod:`~bearing_ros.analysis.evidence`)."""
     nominal = nominal_lines(freqs)
-    reach = (1 + config.tolerance + config.background_width) * max(nominal.values()) \
-        + freqs.fr_hz
-    return LineSearch(ses, config, reach + 20 * ses.resolution_hz)
-
-
-def first_pass(ses: Spectrum, freqs: FaultFrequencies, config: DiagnosticsConfig,
-               search: LineSearch | None = None) -> list[Line]:
-    """The wide (``tolerance``) search of the fault families' harmonics, at nominal speed
-    (``search``: the :func:`line_search` of ``ses``, when the caller made it already)."""
-    search = search or line_search(ses, freqs, config)
-    return [search.peak(name, f0, config.tolerance) for name, f0 in nominal_lines(freqs).items()
-            if not name.startswith(("fr", "ftf"))]
-
-
-def lines_at(search: LineSearch, freqs: FaultFrequencies, nominal: Mapping[str, float],
-             speed: float, config: DiagnosticsConfig) -> dict[str, Line]:
-    """Every line of :func:`line_names`, searched within ``fine_tolerance`` of its position at
-    speed factor ``speed`` (``nominal``: :func:`nominal_lines` of ``freqs``); a sideband around
-    its carrier's peak where the carrier reaches ``confirm_ratio``, else around its expected
-    position."""
-    lines = {name: search.peak(name, speed * f0, config.fine_tolerance)
-             for name, f0 in nominal.items()}
-    fr = speed * freqs.fr_hz
+    reach = (1 + tolerance + BACKGROUND_WIDTH) * speed * max(nominal.values()) + freqs.fr_hz
+    search = LineSearch(spectrum, reach + 20 * spectrum.resolution_hz, mains_hz, mains_tolerance)
+    lines = {name: search.peak(name, speed * f0, tolerance) for name, f0 in nominal.items()}
     for name, carrier, family, sign in SIDEBANDS:
-        offset = fr if family == "fr" else speed * freqs.ftf_hz
+        offset = speed * (freqs.fr_hz if family == "fr" else freqs.ftf_hz)
         centre = lines[carrier]
-        f0 = (centre.freq_hz if centre.ratio >= config.confirm_ratio else centre.expected_hz)
-        lines[name] = search.peak(name, f0 + sign * offset, config.fine_tolerance)
+        f0 = centre.freq_hz if centre.ratio >= CARRIER_RATIO else centre.expected_hz
+        lines[name] = search.peak(name, f0 + sign * offset, tolerance)
     return lines

@@ -245,7 +245,7 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator, *,
     (no clearance, which needs m/s^2), and the report says so.
 
     A record with a speed channel (``speed_rpm``) is analysed with it: over shaft angle when it
-    varies by more than the line search's tolerance (then without a clearance).
+    varies by more than ``family_slip`` (then without a clearance).
 
     ``baseline``: estimate the clearance relative to it; ``baseline_clearance`` (a clearance in
     um or an ISO class of the file's bearing, :func:`~bearing_ros.analysis.estimator.

@@ -21,6 +21,12 @@ from .diagnostics import Analysis, analyze, min_duration_s
 from .diagnostics_config import DiagnosticsConfig
 from .indicators import Moments
 from .spectra import segment_length, spectrum_from_power, welch_power_sum
+from .speed import Shaft
+
+WIDE_REUSE_S = 10.0
+"""How long a window's wide shaft search (the input check's, over 0.25-4x the stated speed) is
+reused by the windows after it, s of stream: it checks the stream's facts, not the bearing, and
+costs as much as the rest of the analysis. A reset (gap, new rate or speed) searches afresh."""
 
 
 @dataclass
@@ -40,7 +46,9 @@ class RollingAnalyzer:
     Samples arrive in chunks of any length (:meth:`push`). The moments and the Welch segments are
     computed once per hop, on that hop's samples, and combined over the window's hops, so their
     cost per update is proportional to the hop; the envelope, the kurtogram and the line search
-    need the whole window. A window's result equals :func:`analyze` of the same samples.
+    need the whole window. A window's result equals :func:`analyze` of the same samples, but for
+    the input check's wide shaft search, which a window takes from one at most
+    :data:`WIDE_REUSE_S` before it (``analyze(..., wide=)``).
 
     A gap (``first_sample`` other than the next expected index) or a new sample rate empties the
     window: the next result comes once a full window of contiguous samples has arrived. A window
@@ -103,6 +111,7 @@ class RollingAnalyzer:
         self._filled = 0          # valid samples at the end of the buffer
         self._next_index: int | None = None  # stream index the next pushed sample must have
         self._position = 0        # stream index one past the newest sample in the buffer
+        self._wide: tuple[Shaft, int] | None = None  # the last wide search and its end sample
 
     def set_speed(self, rpm: float) -> None:
         """A new nominal speed: the window restarts (lines of two speeds would smear)."""
@@ -121,8 +130,8 @@ class RollingAnalyzer:
             fs_hz: the stream's sample rate; a change resets (and re-plans the hop).
             shaft_hz: the shaft speed of every sample, rev/s (a speed channel), or None (not
                 known). A window whose samples all have a positive speed is analysed with it
-                (:func:`analyze`: in the order domain when it varies by more than the line
-                search's tolerance); any other window at the nominal speed.
+                (:func:`analyze`: in the order domain when it varies by more than
+                ``family_slip``); any other window at the nominal speed.
 
         Raises:
             ValueError: for samples that are not 1-D or not finite, or a speed channel of
@@ -204,10 +213,16 @@ class RollingAnalyzer:
         spectrum = spectrum_from_power(power, count, seg, self.fs_hz)
         try:
             known = bool(np.all(self._speed > 0))  # (NaN compares False)
+            wide = self._wide
+            if wide is not None and self._position - wide[1] >= WIDE_REUSE_S * self.fs_hz:
+                wide = None
             result = analyze(self._buffer.copy(), self.fs_hz, self.bearing, self.rpm,
                              self.config, moments=moments, spectrum=spectrum,
-                             shaft_hz=self._speed.copy() if known else None)
+                             shaft_hz=self._speed.copy() if known else None,
+                             wide=None if wide is None else wide[0])
         except ValueError:  # a constant window (a dead sensor): nothing to analyse
             self.skipped += 1
             return None
+        if wide is None and not known and not result.shaft.found:  # it searched: keep it
+            self._wide = (result.shaft, self._position)
         return replace(result, end_sample=self._position)

@@ -1,105 +1,105 @@
-"""The shaft speed from the envelope lines, and every line at that speed: :func:`fault_lines`.
+"""The shaft speed from the raw spectrum: :func:`find_shaft`, and the wide search that tells
+where the signal's shaft lines are when they are not near the stated speed (the input check of
+:func:`~bearing_ros.analysis.decision.input_check`).
 
-Pure NumPy. Speeds are factors (measured over nominal shaft speed, dimensionless), frequencies
-in Hz, evidence in log units of the lines' ratios.
+Pure NumPy. Speeds are factors (measured over stated shaft speed, dimensionless), frequencies in
+Hz, significances log10 p-values of the comb test (:class:`~bearing_ros.analysis.lines.
+LineField`).
 
-The lines are first searched within +/- ``tolerance`` (1.5 %) of nominal
-(:func:`~bearing_ros.analysis.lines.first_pass`), the shaft speed is refined from the lines that
-stand out (:func:`speed_candidates`: the candidate at which a fault family's evidence,
-:class:`~bearing_ros.analysis.decision.Evidence`, is strongest), and the lines are searched again
-within +/- ``fine_tolerance`` of the refined positions (:func:`~bearing_ros.analysis.lines.
-lines_at`).
+The shaft comb is ``fr * 1..SHAFT_HARMONICS`` in the raw power spectrum (the window's ``rfft``,
+mains masked) over ``1 +/- speed_search`` of the stated speed. It is rejected when a comb at 1/2,
+1/3 or 1/4 of it stands out (then the shaft is there). Not found, a wide search over 0.25-4x
+(less the stated range, and less the factors near a race fault's order, whose impacts show in the
+raw spectrum as a comb too) gives the lowest factor whose comb stands out.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.bearing import FaultFrequencies
-from .decision import FAULT_FUNDAMENTALS, Evidence
 from .diagnostics_config import DiagnosticsConfig
-from .lines import Line, first_pass, line_search, lines_at, nominal_lines
-from .spectra import Spectrum
+from .lines import LineField, mains_mask, normalised
 
-SPEED_AGREEMENT = 0.003
-"""Relative difference below which two speed factors are the same speed."""
+SHAFT_HARMONICS = 8
+"""Shaft harmonics in the shaft comb (design; the comb is rejected without its odd lines)."""
+
+RAW_REFERENCE_HZ = 1500.0
+"""The raw spectrum's line population reaches at least this, Hz."""
+
+WIDE_PIECES = ((0.25, 0.4), (0.4, 0.64), (0.64, None), (None, 1.6), (1.6, 2.56), (2.56, 4.0))
+"""The wide search's ranges of speed factors (``None``: the edge of the stated search, widened
+by the family slip)."""
 
 
-def speed_candidates(lines: Iterable[Line], nominal: Mapping[str, float], min_ratio: float,
-                     agreement: float = SPEED_AGREEMENT, most: int = 3) -> list[float]:
-    """Speed factors (measured / nominal shaft speed) the lines that stand out propose, the
-    best supported first (at most ``most``; ``[1.0]`` when no line stands out).
+@dataclass(frozen=True)
+class Shaft:
+    """The shaft speed found in a window.
 
-    Each line with ``ratio >= min_ratio`` proposes ``freq / nominal``, weighted by
-    ``log(ratio)``; each proposal's cluster (the proposals within ``agreement``, relative) gives
-    its weighted mean, ranked by the cluster's total weight.
+    Attributes:
+        found: a shaft comb stands out near the stated speed.
+        speed: its factor on the stated speed (1 when not found).
+        log10_p: significance of the best comb near the stated speed.
+        wide_factor: the lowest factor of the wide search whose comb stands out (NaN: none
+            searched or none found).
+        wide_log10_p: its significance (0: none).
     """
-    props = [(ln.freq_hz / nominal[ln.name], math.log(ln.ratio)) for ln in lines
-             if ln.ratio >= min_ratio and nominal.get(ln.name, 0) > 0]
-    if not props:
-        return [1.0]
-    s = np.array([p[0] for p in props])
-    w = np.array([p[1] for p in props])
-    near = np.abs(s[:, None] - s[None, :]) <= agreement * s[:, None]
-    support = (near * w[None, :]).sum(axis=1)
-    out: list[float] = []
-    for i in np.argsort(-support, kind="stable"):
-        members = near[i]
-        centre = float((s[members] * w[members]).sum() / w[members].sum())
-        if all(abs(centre - c) > agreement * c for c in out):
-            out.append(centre)
-    return out[:most]
+
+    found: bool
+    speed: float
+    log10_p: float
+    wide_factor: float = math.nan
+    wide_log10_p: float = 0.0
 
 
-PROPOSING = ("bpfo", "bpfo2", "bpfi", "bpfi2", "bsf2")
-"""The lines whose positions propose the speed: each fault family's identifying line and its
-second harmonic. Not 1x BSF: on the 6206 it lies 1.2 % from BPFI - 3 fr, a strong inner-race
-sideband that pulled the speed 1 % off in 1 s windows of inner-race records."""
-
-SPEED_TIE = 0.05
-"""How much more evidence (log units) a later speed candidate needs to replace an earlier one:
-a near tie (the same peaks found) goes to the better supported proposal, the nominal speed
-(last) wins only when it is clearly better."""
+KNOWN = Shaft(True, 1.0, -math.inf)
+"""The shaft of a window with a speed channel: known, no search."""
 
 
-def fault_lines(ses: Spectrum, freqs: FaultFrequencies,
-                config: DiagnosticsConfig = DiagnosticsConfig(), *,
-                refine: bool = True, first: Sequence[Line] | None = None
-                ) -> tuple[dict[str, Line], float]:
-    """Every line of :func:`~bearing_ros.analysis.lines.line_names` in an envelope spectrum, and
-    the refined speed factor.
-
-    The speed factor multiplies the nominal shaft frequency to give the measured one: of the
-    :func:`speed_candidates` the first pass proposes and the nominal speed, the one at which a
-    fault family's evidence (:meth:`~bearing_ros.analysis.decision.Evidence.line_score`: its
-    fundamental and its best confirming line) is strongest. One line can propose a wrong speed
-    where it sits on another family's harmonic or sideband (on the 6206 at 900 rpm BPFI - 3 fr
-    lies 1.2 % from BSF, on the 6205 2 BPFI 0.4 % from 3 BPFO); a family's fundamental with its
-    confirming lines rarely can. With ``refine`` False (the speed was measured: a speed channel)
-    it is 1 and the lines are searched within ``fine_tolerance`` of the nominal positions.
-    ``first``: the :func:`~bearing_ros.analysis.lines.first_pass` of ``ses``, when the caller
-    made it already.
-    """
-    search = line_search(ses, freqs, config)
-    nominal = nominal_lines(freqs)
-    candidates = [1.0]
-    if refine:  # the first pass only proposes speeds
-        if first is None:
-            first = first_pass(ses, freqs, config, search)
-        proposing = [ln for ln in first if ln.name in PROPOSING]
-        candidates = speed_candidates(proposing, nominal, config.detect_ratio)
-    if all(abs(c - 1.0) > SPEED_AGREEMENT for c in candidates):  # the nominal speed too
-        candidates.append(1.0)
-    best = None
-    for speed in candidates:
-        lines = lines_at(search, freqs, nominal, speed, config)
-        if len(candidates) == 1:
-            return lines, speed
-        tests = Evidence(lines, config, skip=("ftf",))
-        evidence = max(tests.line_score(fault) for fault in FAULT_FUNDAMENTALS)
-        if best is None or evidence > best[0] + SPEED_TIE:
-            best = (evidence, lines, speed)
-    return best[1], best[2]
+def find_shaft(raw_power: np.ndarray, df: float, rpm: float, config: DiagnosticsConfig,
+               fault_orders: tuple[float, ...] = (), wide: bool = True) -> Shaft:
+    """The shaft comb in ``raw_power`` (``|rfft|^2``, bin ``df`` Hz) near the stated ``rpm``;
+    with ``wide`` and not found, also the wide search (see the module docstring) leaving out
+    the factors within the search of ``fault_orders`` (BPFO / fr, BPFI / fr), half and twice."""
+    fr = rpm / 60.0
+    la = math.log10(config.alpha)
+    mult = np.arange(1, SHAFT_HARMONICS + 1, dtype=float)
+    top_hz = (SHAFT_HARMONICS + 1) * fr * (1 + config.speed_search)
+    n = min(raw_power.size, int(max(4.2 * top_hz, RAW_REFERENCE_HZ) / df) + 2)
+    q = normalised(raw_power[:n], max(15, int(0.25 * fr / df)))
+    masked = mains_mask(np.arange(n) * df, config.mains_hz, config.mains_tolerance, df)
+    near = LineField(q, df, 0.5 * fr, max(top_hz, RAW_REFERENCE_HZ), masked)
+    c = near.comb("shaft", mult, fr, 1 - config.speed_search, 1 + config.speed_search,
+                  odd_tail=0.01)[0]
+    found = c.log10_p <= la
+    sub = math.nan
+    if found:  # a comb at k times the shaft rate has every k-th shaft line: look below it
+        for k in (2, 3, 4):
+            between = np.array([h for h in range(1, k * SHAFT_HARMONICS + 1) if h % k]
+                               [:SHAFT_HARMONICS], dtype=float)
+            cs = near.comb("sub", between, fr * c.speed / k, 1.0, 1.0)[0]
+            if cs.log10_tail <= la:
+                sub, found = c.speed / k, False
+                break
+    if found or not wide:
+        return Shaft(found, c.speed if found else 1.0, c.log10_p)
+    reach = config.speed_search + config.family_slip
+    forbid = tuple((k * m * (1 - reach - 0.02), k * m * (1 + reach + 0.02))
+                   for m in fault_orders for k in (0.5, 1, 2))
+    best = (0.0, math.nan)
+    for lo, hi in WIDE_PIECES:
+        lo = 1 + reach if lo is None else lo
+        hi = 1 - reach if hi is None else hi
+        field = LineField(q, df, 0.5 * fr * lo, (n - 2) * df, masked)
+        cw = field.comb("shaft", mult, fr, lo, hi, odd_tail=0.01, forbid=forbid)[0]
+        lp = cw.log10_p + math.log10(len(WIDE_PIECES))
+        # the lowest factor whose comb stands out is the fundamental
+        if lp <= la and not (math.isfinite(best[1]) and best[0] <= la):
+            best = (lp, cw.speed)
+        elif not math.isfinite(best[1]) and lp < best[0]:
+            best = (lp, cw.speed)
+    if math.isfinite(sub) and not (best[0] <= la and best[1] < sub * 1.02):
+        best = (c.log10_p, sub)
+    return Shaft(False, 1.0, c.log10_p, best[1], best[0])

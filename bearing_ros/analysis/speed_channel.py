@@ -3,7 +3,7 @@
 Pure NumPy, no ROS. A source that measures the shaft speed sends it one value per sample
 (rev/min), in chunks placed by the same first sample as the vibration chunks (:meth:`~
 bearing_ros.analysis.stream_monitor.StreamMonitor.speed`); a vibration chunk whose speed has come
-is analysed with it, so that a window whose speed varies by more than the line search's tolerance
+is analysed with it, so that a window whose speed varies by more than ``family_slip``
 is judged over shaft angle (:func:`~bearing_ros.analysis.diagnostics.analyze`) and without a
 clearance. Once a source has sent a speed, and for the first chunk of a stream (whether the
 source sends one is not known yet), a chunk that comes before its speed waits for it until the

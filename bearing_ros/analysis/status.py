@@ -74,7 +74,8 @@ class Update:
         return {"fault": self.report.fault, "iso_class": self.report.iso_class,
                 "health": self.level,
                 "health_window": self.report.health, "line_fault": self.report.line_fault,
-                "bearing": self.facts.bearing.name, "baseline": self.baseline}
+                "bearing": self.facts.bearing.name, "baseline": self.baseline,
+                "inputs": self.report.inputs}
 
     def numeric_values(self) -> dict[str, float]:
         r, f = self.report, self.facts

@@ -40,11 +40,12 @@ restart, or a stream the analysis cannot take.
 input (:meth:`StreamMonitor.meta`, :meth:`~StreamMonitor.reject`, :meth:`~StreamMonitor.chunk`,
 :meth:`~StreamMonitor.speed`, :meth:`~StreamMonitor.flush`) returns the events of that call: the
 updates of the windows it judged, the notices (trouble: the first of each kind, which is then only
-counted, and every baseline refused; the caller logs a warning) and the changes (a baseline set:
-the caller logs information). Nothing waits in the core for the caller to read and clear; what
-it keeps is state: the ``counters`` and the kinds of trouble already noted. A baseline asked for
-(:meth:`StreamMonitor.set_baseline`) is taken with the next judged window: the call that judges
-it says what came of it.
+counted, every baseline refused, and each change of the input check: the signal starts or stops
+contradicting the stated sample rate or speed; the caller logs a warning) and the changes (a
+baseline set: the caller logs information). Nothing waits in the core for the caller to read and
+clear; what it keeps is state: the ``counters`` and the kinds of trouble already noted. A
+baseline asked for (:meth:`StreamMonitor.set_baseline`) is taken with the next judged window: the
+call that judges it says what came of it.
 """
 
 from __future__ import annotations
@@ -113,6 +114,7 @@ class StreamMonitor:
         self._waiting: tuple[Chunk, int] | None = None  # a chunk whose speed has not come yet
         self._baseline: Baseline | None = None  # carried to the next RollingMonitor
         self._mark: tuple[float, float, str] | None = None  # a mark made before one existed
+        self._contradicted = False  # the last judged window's inputs were contradicted
 
     @property
     def facts(self) -> StreamFacts | None:
@@ -395,6 +397,7 @@ class StreamMonitor:
         out.changes += pushed.changes
         for report in pushed.reports:
             self._problem = None
+            self._check_inputs(report, out)
             out.updates.append(self._judge(report, c, stamp_ns, facts))
 
     def _configure(self, facts: StreamFacts) -> None:
@@ -406,6 +409,7 @@ class StreamMonitor:
             self._mark = self._monitor.marked or self._mark
         self._monitor = None
         self._problem = None
+        self._contradicted = False  # new facts: judged afresh
         s = self.settings
         if facts.rpm == 0:
             self._problem = ("stopped", "machine stopped (rpm 0 in the stream metadata)")
@@ -446,6 +450,18 @@ class StreamMonitor:
                         facts, dict(self.counters), baseline.describe() if baseline else "")
         self._last, self._last_s = update, self._clock()
         return update
+
+    def _check_inputs(self, report: HealthReport, out: Events) -> None:
+        """A notice when the signal starts (or stops) contradicting the stream's facts (its
+        sample rate or speed): once per change, not per window; such windows get no
+        clearance (:func:`~bearing_ros.analysis.estimator.assess`)."""
+        contradicted = report.inputs.startswith("contradicted")
+        if contradicted != self._contradicted:
+            self._contradicted = contradicted
+            at = f"from the window ending at sample {report.end_sample}"
+            out.notices.append(f"inputs {report.inputs} {at}; no clearance while it lasts"
+                               if contradicted else
+                               f"the signal agrees with the stated inputs again {at}")
 
     def _count(self, counter: str | None, kind: str, line: str, out: Events) -> None:
         """Count one trouble of a kind; the first of its kind is a notice."""

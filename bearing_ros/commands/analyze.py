@@ -111,8 +111,13 @@ def speed_line(report: HealthReport, settings: Settings, tracked: bool) -> str:
     rpm = report.features["shaft_hz_measured"] * 60
     if tracked:
         return f"speed      {rpm:.1f} rpm, the speed channel's mean (lines over shaft angle)"
+    if report.inputs.startswith("contradicted"):
+        return f"speed      {rpm:.1f} rpm as stated, which the signal contradicts"
+    if report.inputs == "ok":
+        return f"speed      {rpm:.1f} rpm from the shaft lines"
     if math.isclose(rpm, settings.rpm, rel_tol=1e-9):
-        return f"speed      {rpm:.1f} rpm as stated (no fault line stands out to refine it)"
+        return (f"speed      {rpm:.1f} rpm as stated (no shaft line, and no fault comb stands "
+                "out to measure it)")
     return f"speed      {rpm:.1f} rpm from the fault lines"
 
 
@@ -134,6 +139,7 @@ def text_report(report: HealthReport, settings: Settings, analysis: Analysis | N
         speed_line(report, settings, tracked),
         f"fault      {report.fault} (confidence {report.fault_confidence:.2f}; lines alone: "
         f"{report.line_fault})",
+        *([f"inputs     {report.inputs}"] if report.inputs.startswith("contradicted") else []),
         "clearance  " + (clearance_text(report, ", ISO ").removeprefix("clearance ")
                          if math.isfinite(report.clearance_um) else "no estimate"),
         *([f"spall      {report.spall_width_mm:.2f} mm [{report.spall_width_mm_low:.2f}, "

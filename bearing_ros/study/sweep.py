@@ -50,8 +50,8 @@ from ..analysis.diagnostics import Analysis, analyze, feature_names, min_duratio
 from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..analysis.indicators import INDICATORS, Moments, indicators
 from ..analysis.kurtogram import default_resonance_band
+from ..analysis.lines import measure_lines
 from ..analysis.spectra import amplitude_spectrum, plain_envelope_spectrum
-from ..analysis.speed import fault_lines
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, fault_frequencies
 from ..physics.model import CONDITIONS, Model, Operating, Structure
@@ -104,11 +104,13 @@ def spectrum_line_amplitudes(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm:
     """Amplitudes of :data:`SPECTRUM_LINES` in the plain amplitude spectrum of ``x``, units of x.
 
     One Hann-windowed segment over the whole record (resolution 1 / duration), searched with the
-    diagnostics' line search (:func:`~bearing_ros.analysis.speed.fault_lines`, speed refined
-    from the lines that stand out) exactly as the envelope lines are. Keys ``spectrum_<line>_amp``.
+    diagnostics' line search (:func:`~bearing_ros.analysis.lines.measure_lines`, at the stated
+    speed: the simulation's is exact) exactly as the envelope lines are. Keys
+    ``spectrum_<line>_amp``.
     """
     spectrum = amplitude_spectrum(x, fs_hz, segment_s=x.size / fs_hz)
-    lines, _ = fault_lines(spectrum, fault_frequencies(bearing, rpm), config)
+    lines = measure_lines(spectrum, fault_frequencies(bearing, rpm), 1.0, config.mains_hz,
+                          config.mains_tolerance)
     return {f"spectrum_{name}_amp": lines[name].amplitude for name in SPECTRUM_LINES}
 
 
@@ -119,8 +121,9 @@ def other_definitions(x: np.ndarray, fs_hz: float, analysis: Analysis, bearing: 
     envelope spectrum of ``config``'s band (:func:`~bearing_ros.analysis.spectra.
     plain_envelope_spectrum`, the same line search as the squared one), m/s^2, and the spectral
     centroid of the analysis' Welch amplitude spectrum over 0 .. fs/2, Hz."""
-    lines, _ = fault_lines(plain_envelope_spectrum(x, fs_hz, config.band_hz),
-                           fault_frequencies(bearing, rpm), config)
+    lines = measure_lines(plain_envelope_spectrum(x, fs_hz, config.band_hz),
+                          fault_frequencies(bearing, rpm), 1.0, config.mains_hz,
+                          config.mains_tolerance)
     full = indicators(Moments.of(x), analysis.spectrum, None)
     return {**{f"plain_envelope_{n}_amp": lines[n].amplitude for n in PLAIN_ENVELOPE_LINES},
             "centroid_full_hz": full["centroid_hz"]}
