@@ -108,9 +108,10 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "sensor_gain": Limit("the sensor's sensitivity over its nominal one (the output is gain x "
                          "acceleration + noise)", 0.0, 100.0, low_open=True),
     # the simulated stream (simulate, the simulator node)
-    "fs_hz": Limit("output sample rate", 12800.0, 204800.0, "Hz",
-                   note="below 12.8 kHz the output cannot hold the 6.8-8.9 kHz resonances that "
-                        "carry the defect impacts; above, the integration costs more for nothing"),
+    "fs_hz": Limit("output sample rate", 1000.0, 204800.0, "Hz",
+                   note="below 1 kHz the output cannot hold the fault lines and a band to "
+                        "demodulate; above, the integration costs more for nothing (a rate "
+                        "below 2.2 times a resonance filters it out, as a real DAQ does)"),
     "noise_rms": Limit("white sensor noise, RMS", 0.0, 1e4, "m/s^2"),
     "cage_slip": Limit("random cage slip per ball pass, fraction of the ball-pass speed", 0.0,
                        0.2),

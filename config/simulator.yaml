@@ -17,7 +17,7 @@
     defect_depth_mm: 0.1     # spall depth, mm [0, 1]
     bearing: "6206"          # designation in config/bearings.yaml
     bearing_file: ""         # YAML geometry (flat or keyed by name); "": the catalogue
-    fs_hz: 25600.0           # output sample rate, Hz [12800, 204800]
+    fs_hz: 25600.0           # output sample rate, Hz [1000, 204800]
     chunk_s: 0.1             # chunk duration, s [0.001, 1]
     noise_rms: 0.0           # white sensor noise, RMS m/s^2 [0, 1e4]
     cage_slip: 0.0           # random cage slip per ball pass, fraction [0, 0.2]

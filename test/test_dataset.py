@@ -82,7 +82,7 @@ def shard_bytes(path: Path) -> dict[str, bytes]:
     ({"clearance_um": [0, 600]}, "clearance_um: must lie in [0, 500] um, got 600"),
     ({"rpm": 0}, "rpm: must lie in (0, 20000] rev/min, got 0 (the analysis needs a turning"),
     ({"cage_slip": 0.5}, "cage_slip: must lie in [0, 0.2]"),
-    ({"fs_hz": 100}, "fs_hz: must lie in [12800, 204800] Hz, got 100"),
+    ({"fs_hz": 100}, "fs_hz: must lie in [1000, 204800] Hz, got 100"),
     ({"sensor_gain": 0}, "sensor_gain: must lie in (0, 100]"),
     ({"poisson": 0.6}, "poisson: must lie in (0, 0.5]"),
     ({"housing_mass_kg": -1}, "housing_mass_kg: must be non-negative"),

@@ -426,6 +426,17 @@ def test_simulate_command_writes_npz_and_csv(tmp_path) -> None:
                                   simulate(model, 0.05, FS, seed=4, noise_rms=0.2))
 
 
+@pytest.mark.parametrize("fs", ["12000", "1000"])
+def test_simulate_command_takes_low_rates(tmp_path, fs) -> None:
+    """CWRU's 12 kHz and the 1 kHz floor: the fine step stays at least 76.8 kHz."""
+    out = tmp_path / "low.npz"
+    assert cli.main(["simulate", "--fs", fs, "--duration-s", "0.1", "-o", str(out)]) == 0
+    data = np.load(out)
+    assert data["accel_m_s2"].shape == (2, round(0.1 * float(fs)))
+    assert np.all(np.isfinite(data["accel_m_s2"])) and np.std(data["accel_m_s2"][1]) > 0
+    assert oversample_for(float(fs)) * float(fs) >= 76800.0
+
+
 def test_simulate_command_writes_the_speed_of_a_profile(tmp_path) -> None:
     out = tmp_path / "ramp.npz"
     assert cli.main(["simulate", "--condition", "ball", "--rpm-profile", "0:900,0.05:1800",

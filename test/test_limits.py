@@ -76,7 +76,7 @@ def test_simulate_takes_the_sample_rates_the_node_takes(capsys, tmp_path, fs, ta
     assert (spec.check(float(fs)) is None) is taken
     if not taken:
         err = one_line_error(capsys, "simulate", "--fs", fs, "-o", str(tmp_path / "x.npz"))
-        assert "--fs: must lie in [12800, 204800] Hz" in err and "resonances" in err
+        assert "--fs: must lie in [1000, 204800] Hz" in err and "fault lines" in err
     assert not (tmp_path / "x.npz").exists()
 
 
@@ -98,5 +98,5 @@ def test_option_help_shows_the_range(capsys) -> None:
     assert cli.main(["simulate", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     for part in ("shaft speed (0: a stopped machine); [0, 20000] rev/min (default 1500.0)",
-                 "sample rate; [12800, 204800] Hz", "(0, 100000] N"):
+                 "sample rate; [1000, 204800] Hz", "(0, 100000] N"):
         assert part in text, part
