@@ -107,6 +107,32 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "poisson": Limit("Poisson's ratio of balls and rings", 0.0, 0.5, low_open=True),
     "sensor_gain": Limit("the sensor's sensitivity over its nominal one (the output is gain x "
                          "acceleration + noise)", 0.0, 100.0, low_open=True),
+    # a rig file's sections (physics.rig: the rig's own sources and measurement chain)
+    "surface.waviness_um": Limit("RMS race waviness (waves 2 to waves_split - 1)", 0.0, 10.0,
+                                 "um"),
+    "surface.roughness_um": Limit("RMS race roughness (waves waves_split to waves_max)", 0.0,
+                                  5.0, "um"),
+    "surface.waves_split": Limit("first roughness wave per turn", 2, 4096, integer=True),
+    "surface.waves_max": Limit("last roughness wave per turn", 2, 4096, integer=True),
+    "surface.seed": Limit("seed of the race profiles", 0, 2**31 - 1, integer=True),
+    "shaft_forces.unbalance_kg_m": Limit("shaft unbalance m e (force m e w^2 at 1x)", 0.0, 1.0,
+                                         "kg m"),
+    "shaft_forces.misalignment_n": Limit("misalignment force at 2x", 0.0, 1e5, "N"),
+    "shaft_forces.misalignment_phase_deg": Limit("phase of the 2x force", -360.0, 360.0, "deg"),
+    "machine.force_n_per_rthz": Limit("broadband machine force, amplitude spectral density", 0.0,
+                                      1e3, "N/sqrt(Hz)"),
+    "modes.f_hz": Limit("structural mode frequency", 0.0, 1e5, "Hz", low_open=True),
+    "modes.zeta": Limit("structural mode damping ratio", 0.0, 1.0, low_open=True),
+    "modes.participation_m_s2_per_n": Limit("structural mode participation (accelerance at high "
+                                            "frequency)", -1e4, 1e4, "(m/s^2)/N"),
+    "tones.f_hz": Limit("tone frequency", 0.0, 1e5, "Hz", low_open=True),
+    "tones.amp_m_s2": Limit("tone amplitude", 0.0, 1e5, "m/s^2"),
+    "tones.width_hz": Limit("tone line width (0: a pure tone)", 0.0, 1e3, "Hz"),
+    "daq.noise_m_s2_per_rthz": Limit("sensor noise before the anti-alias filter, amplitude "
+                                     "spectral density", 0.0, 100.0, "m/s^2/sqrt(Hz)"),
+    "daq.clip_m_s2": Limit("DAQ range, outputs beyond +/- it clipped (0: none)", 0.0, 1e7,
+                           "m/s^2"),
+    "daq.lsb_m_s2": Limit("DAQ quantisation step (0: none)", 0.0, 1e4, "m/s^2"),
     # the simulated stream (simulate, the simulator node)
     "fs_hz": Limit("output sample rate", 1000.0, 204800.0, "Hz",
                    note="below 1 kHz the output cannot hold the fault lines and a band to "

@@ -81,8 +81,9 @@ import numpy as np
 
 from ..defaults import FS_HZ
 from ..limits import LIMITS
-from .kernels import MAX_BALLS, KernelState, integrate
+from .kernels import MAX_BALLS, KernelState, integrate, rig_arrays
 from .model import Model, Operating
+from .rig import Realism
 from .speed import SpeedProfile
 
 OVERSAMPLE = 3
@@ -107,7 +108,6 @@ def oversample_for(fs_hz: float) -> int:
     return max(OVERSAMPLE, math.ceil(MIN_FINE_RATE_HZ / fs_hz - 1e-9))
 
 
-@functools.lru_cache(maxsize=8)
 def decimation_filter(oversample: int = OVERSAMPLE) -> np.ndarray:
     """Taps of the linear-phase anti-aliasing FIR used to decimate the fine grid by ``oversample``.
 
@@ -118,6 +118,15 @@ def decimation_filter(oversample: int = OVERSAMPLE) -> np.ndarray:
     """
     if not isinstance(oversample, (int, np.integer)) or oversample < 2:
         raise ValueError(f"oversample must be an integer >= 2, got {oversample!r}")
+    return lowpass_taps(oversample)
+
+
+@functools.lru_cache(maxsize=8)
+def lowpass_taps(oversample: int) -> np.ndarray:
+    """The design of :func:`decimation_filter` at ``oversample`` times the output rate: pass
+    band to ``FIR_PASS_FRACTION * fs``, stop band from ``fs / 2`` (``oversample`` 1: the same
+    specification at the output rate, the rig's DAQ filter, :mod:`~bearing_ros.physics.chain`).
+    """
     a = FIR_ATTENUATION_DB
     width = (0.5 - FIR_PASS_FRACTION) * 2 / oversample  # transition, as a fraction of Nyquist
     numtaps = int(math.ceil((a - 7.95) / (2.285 * math.pi * width) + 1)) | 1
@@ -234,12 +243,20 @@ class StreamingSimulator:
             overrides the model's speed, which only says where the profile is constant at it
             (there the constant-speed path runs). Each fine step takes the profile's mean speed
             over the step, so the angles at step ends are its exact integral.
+        realism: the rig's own sources and chain (:class:`~bearing_ros.physics.rig.Realism`;
+            None or all off: the paper's model, the plain kernel, bit for bit). A surface or
+            modes run the kernel's rig variant (:mod:`~bearing_ros.physics.kernels.surface`),
+            the rest the output chain (:class:`~bearing_ros.physics.chain.OutputChain`) on the
+            decimated stream; its ``cage_slip`` holds when ``cage_slip`` is 0.
+        sensor_gain: the gain the caller puts on the output (the DAQ's numbers are divided by
+            it, see :mod:`~bearing_ros.physics.rig`).
     """
 
     def __init__(self, model: Model, fs_hz: float = FS_HZ, *, noise_rms: float = 0.0,
                  seed: int | None = None, cage_slip: float = 0.0,
                  defect_growth_mm_per_h: float = 0.0,
-                 rpm_profile: SpeedProfile | None = None) -> None:
+                 rpm_profile: SpeedProfile | None = None, realism: Realism | None = None,
+                 sensor_gain: float = 1.0) -> None:
         if not isinstance(model, Model):
             raise ValueError("model must be a bearing_ros.physics.model.Model, "
                              f"got {type(model).__name__}")
@@ -247,7 +264,11 @@ class StreamingSimulator:
             raise ValueError(f"at most {MAX_BALLS} balls are supported, got {model.n_balls}")
         self._fs = _check_positive("fs_hz", fs_hz)
         self._noise_rms = _check_non_negative("noise_rms", noise_rms)
-        self._cage_slip = _check_non_negative("cage_slip", cage_slip)
+        if realism is not None and not isinstance(realism, Realism):
+            raise ValueError("realism must be a bearing_ros.physics.rig.Realism, "
+                             f"got {type(realism).__name__}")
+        self._realism = realism or Realism()
+        self._cage_slip = _check_non_negative("cage_slip", cage_slip) or self._realism.cage_slip
         if self._cage_slip > MAX_CAGE_SLIP:
             raise ValueError(f"cage_slip must lie in [0, {MAX_CAGE_SLIP}], got {cage_slip!r}")
         if seed is not None and not (isinstance(seed, (int, np.integer)) and seed >= 0):
@@ -260,7 +281,18 @@ class StreamingSimulator:
         self._delay = (self._taps.size - 1) // 2
         self._slips = np.zeros(1)
         first_slip = self._draw_slips(1)[0] if self._cage_slip > 0 else 0.0
-        self._kernel = KernelState.at_equilibrium(model, self._step_s(), first_slip)
+        self._kernel = KernelState.at_equilibrium(model, self._step_s(), first_slip,
+                                                  self._kernel_rig(model))
+        self._rows = 2 if self._kernel.rig is None else 4  # the kernel's output rows
+        self._chain = None
+        if self._realism.chain_on:
+            from .chain import OutputChain
+
+            self._chain = OutputChain(self._realism, self._fs,
+                                      _check_positive("sensor_gain", sensor_gain), seed,
+                                      lowpass_taps(1))
+        self._take = slice(2, 4) if self._chain is not None and self._chain.uses_force \
+            else slice(0, 2)  # the rows the output is made of: the bearing force, or the sensor
         self._model = model
         if rpm_profile is not None and not isinstance(rpm_profile, SpeedProfile):
             raise ValueError("rpm_profile must be a bearing_ros.physics.speed.SpeedProfile, "
@@ -274,7 +306,23 @@ class StreamingSimulator:
         self._produced = -1  # index of the last fine sample integrated
         self._emitted = 0
 
+    def _kernel_rig(self, model: Model) -> tuple | None:
+        """The kernel's rig arrays for :attr:`realism` (None: the plain kernel)."""
+        if not self._realism.kernel_rig:
+            return None
+        table = None
+        if self._realism.surface.on:
+            from .surface import kernel_table, race_profiles
+
+            table = kernel_table(race_profiles(self._realism.surface))
+        return rig_arrays(table, model.n_balls)
+
     # read-only views
+    @property
+    def realism(self) -> Realism:
+        """The rig's sources and chain simulated (all off: the paper's model)."""
+        return self._realism
+
     @property
     def model(self) -> Model:
         """The current model."""
@@ -415,16 +463,20 @@ class StreamingSimulator:
 
     def finish(self, fine: np.ndarray, n: int) -> np.ndarray:
         """The next n output samples (2, n), m/s^2, from the :meth:`fine_needed` fine samples
-        ``fine`` (2, m) the kernel has just integrated from :attr:`kernel`: filtered, with noise.
+        ``fine`` (2, m; 4 with the kernel's rig variant) the kernel has just integrated from
+        :attr:`kernel`: filtered, through the rig's chain, with noise.
 
         Drops the fine samples no later output needs.
         """
+        fine = fine[self._take]
         if self._produced < 0:  # before t = 0 the fine signal is held at its first value
             self._fine = np.repeat(fine[:, :1], self._delay, axis=1)
         self._fine = np.concatenate([self._fine, fine], axis=1)
         self._produced += fine.shape[1]
         out = decimate(self._fine, self._taps, self._oversample, n)
         self._fine = self._fine[:, n * self._oversample:]
+        if self._chain is not None:
+            out = self._chain.run(out, self._emitted, self._profile)
         self._emitted += n
         if self._noise_rms > 0:
             out += self._noise_rms * self._noise_rng.standard_normal((n, 2)).T
@@ -444,7 +496,7 @@ class StreamingSimulator:
         speeds = self.fine_speeds(steps)
         slips = self._slip_buffer(steps, speeds)
         if self._growth == 0:
-            fine = np.empty((2, steps))
+            fine = np.empty((self._rows, steps))
             integrate(self._kernel, slips, self._cage_slip > 0, fine, speeds)
             return self.finish(fine, n)
         # a growing spall: the width is updated at fixed fine steps, whatever the chunking
@@ -455,12 +507,13 @@ class StreamingSimulator:
         for a, b in zip(cuts, cuts[1:] + [first + steps]):
             if a % every == 0:
                 self._grow(a * self._step_s())
-            part = np.empty((2, b - a))
+            part = np.empty((self._rows, b - a))
             integrate(self._kernel, slips, self._cage_slip > 0, part,
                       None if speeds is None else speeds[a - first:b - first])
             parts.append(part)
         self._varied = speeds is not None
-        return self.finish(np.concatenate(parts, axis=1) if parts else np.empty((2, 0)), n)
+        return self.finish(np.concatenate(parts, axis=1) if parts else
+                           np.empty((self._rows, 0)), n)
 
     def fine_speeds(self, steps: int) -> np.ndarray | None:
         """The mean shaft speed (rad/s) of each of the next ``steps`` fine steps, or None where
@@ -480,7 +533,8 @@ class StreamingSimulator:
 def simulate(model: Model, duration_s: float, fs_hz: float = FS_HZ, *, settle_s: float = 0.0,
              noise_rms: float = 0.0, seed: int | None = None, cage_slip: float = 0.0,
              defect_growth_mm_per_h: float = 0.0,
-             rpm_profile: SpeedProfile | None = None) -> np.ndarray:
+             rpm_profile: SpeedProfile | None = None, realism: Realism | None = None,
+             sensor_gain: float = 1.0) -> np.ndarray:
     """Sensor acceleration (2, n), m/s^2, n = round(duration_s * fs_hz), after settle_s discarded.
 
     See :class:`StreamingSimulator` for the arguments (the profile's times count from the
@@ -488,7 +542,7 @@ def simulate(model: Model, duration_s: float, fs_hz: float = FS_HZ, *, settle_s:
     """
     sim = StreamingSimulator(model, fs_hz, noise_rms=noise_rms, seed=seed, cage_slip=cage_slip,
                              defect_growth_mm_per_h=defect_growth_mm_per_h,
-                             rpm_profile=rpm_profile)
+                             rpm_profile=rpm_profile, realism=realism, sensor_gain=sensor_gain)
     n = sample_count("duration_s", duration_s, sim.fs_hz)
     sim.next(sample_count("settle_s", settle_s, sim.fs_hz))
     return sim.next(n)

@@ -5,6 +5,12 @@ written, with NumPy, and the integration is split at the defect edges so that th
 Runge-Kutta method never steps across a jump of the right-hand side. Slow (tens of times slower
 than real time) and only meant to check faster integrators against.
 
+With a race surface (``surface``: the profiles of
+:func:`~bearing_ros.physics.surface.race_profiles`) every ball's deflection gains the profile
+under it, ``r_o(phi_i) + r_in(phi_i - theta_s)``, read from the same table the kernel reads
+(:func:`~bearing_ros.physics.surface.profile_at`), at the exact angles of every evaluation (the
+kernel holds it linear in time within a fine step).
+
 At varying speed (``rpm_profile``) the shaft angle is this module's own closed form of the
 piecewise-linear speed (trapezoids up to the knot, a quadratic after it), the defect edges the
 model's edge angles turned into times by root finding on it, and the integration is also split
@@ -22,6 +28,7 @@ from scipy.optimize import brentq
 
 from .model import (Model, contact_forces, defect_edge_angles, defect_edge_times,
                     sensor_acceleration, static_equilibrium)
+from .surface import INNER, OUTER, profile_at
 
 
 def shaft_angle_function(times_s: np.ndarray, rpm: np.ndarray) -> Callable[[float], float]:
@@ -44,18 +51,14 @@ def shaft_angle_function(times_s: np.ndarray, rpm: np.ndarray) -> Callable[[floa
 
 def rhs(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
         cage_angle0: float = 0.0,
-        shaft_angle: Callable[[float], float] | None = None) -> np.ndarray:
+        shaft_angle: Callable[[float], float] | None = None,
+        surface: np.ndarray | None = None) -> np.ndarray:
     """dy/dt of the 12-state model with the defect losses ``loss`` (m, per ball) held fixed
     (None: the model's losses at t); the shaft turned by ``shaft_angle(t)`` (default: the
-    model's constant speed)."""
+    model's constant speed); the race profiles ``surface`` (2, nt) in the deflections."""
     m_s, m_h, m_r = model.masses
     s = model.structure
-    theta = model.omega_shaft * t if shaft_angle is None else shaft_angle(t)
-    phi = model.ball_angles_at(theta, cage_angle0)
-    if loss is None:  # a geometric spall: the drop follows the ball through the segment
-        loss = model.defect_loss_at(phi, theta)
-    q = contact_forces(model, y[0:2] - y[2:4], y[6:8] - y[8:10], phi, loss)
-    f = np.array([q @ np.cos(phi), q @ np.sin(phi)])
+    f = bearing_force_at(t, y, model, loss, cage_angle0, shaft_angle, surface)
     xh, xr = y[2:4], y[4:6]
     vs, vh, vr = y[6:8], y[8:10], y[10:12]
     sensor = s.sensor_stiffness_n_per_m * (xh - xr) + s.sensor_damping_ns_per_m * (vh - vr)
@@ -64,6 +67,22 @@ def rhs(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
              - s.housing_reaction * sensor) / m_h
     acc_r = sensor / m_r
     return np.concatenate([vs, vh, vr, acc_s, acc_h, acc_r])
+
+
+def bearing_force_at(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
+                     cage_angle0: float = 0.0,
+                     shaft_angle: Callable[[float], float] | None = None,
+                     surface: np.ndarray | None = None) -> np.ndarray:
+    """The balls' force on the housing (2,), N, of state ``y`` at time t (the arguments of
+    :func:`rhs`)."""
+    theta = model.omega_shaft * t if shaft_angle is None else shaft_angle(t)
+    phi = model.ball_angles_at(theta, cage_angle0)
+    if loss is None:  # a geometric spall: the drop follows the ball through the segment
+        loss = model.defect_loss_at(phi, theta)
+    if surface is not None:
+        loss = loss - profile_at(surface, OUTER, phi) - profile_at(surface, INNER, phi - theta)
+    q = contact_forces(model, y[0:2] - y[2:4], y[6:8] - y[8:10], phi, loss)
+    return np.array([q @ np.cos(phi), q @ np.sin(phi)])
 
 
 @dataclass(frozen=True)
@@ -86,8 +105,8 @@ class ReferenceSolution:
 def solve_reference(model: Model, duration_s: float, fs_hz: float,
                     y0: np.ndarray | None = None, method: str = "DOP853",
                     rtol: float = 1e-10, atol: float = 1e-15, t0: float = 0.0,
-                    rpm_profile: tuple[np.ndarray, np.ndarray] | None = None
-                    ) -> ReferenceSolution:
+                    rpm_profile: tuple[np.ndarray, np.ndarray] | None = None,
+                    surface: np.ndarray | None = None) -> ReferenceSolution:
     """Integrate from ``y0`` at time ``t0`` (default: static equilibrium, t0 = 0), sample at fs_hz.
 
     Samples are taken at t_k = t0 + k / fs_hz, k = 0 .. round(duration_s * fs_hz) - 1, from each
@@ -95,6 +114,7 @@ def solve_reference(model: Model, duration_s: float, fs_hz: float,
     spall angles are those of absolute time t (``model.ball_angles(t)``), so a run from t0 > 0
     continues one that started at 0 at the same speed. ``rpm_profile``: knot times (s) and
     speeds (rev/min) of a piecewise-linear speed from t = 0 (the model's speed is then unused).
+    ``surface``: the race profiles (2, nt), m (:func:`~bearing_ros.physics.surface.race_profiles`).
     """
     if y0 is None:
         y0 = static_equilibrium(model, t0)
@@ -124,7 +144,7 @@ def solve_reference(model: Model, duration_s: float, fs_hz: float,
         loss = None if model.geometric else \
             model.defect_loss_at(model.ball_angles_at(mid_angle), mid_angle)
         sol = solve_ivp(rhs, (ta, tb), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True, args=(model, loss, 0.0, theta))
+                        dense_output=True, args=(model, loss, 0.0, theta, surface))
         if not sol.success:
             raise RuntimeError(f"reference solver failed on [{ta}, {tb}]: {sol.message}")
         evaluations += sol.nfev

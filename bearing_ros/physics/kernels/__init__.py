@@ -13,6 +13,9 @@ The method is described in the integrator's docstring; this package holds its co
   case's values and the lock-step kernel calls them per case inside its loops over the cases,
   which LLVM then vectorises;
 * :mod:`.spall`: the ball's drop over the spall and the pass phase's breakpoints;
+* :mod:`.surface`: the rig's terms (race surface profile, bearing force output), numba
+  overloads that compile to nothing for the paper's model and to the kernel's rig variant for a
+  rig;
 * :mod:`.rk`: Butcher's RK6 tableau and one step;
 * :mod:`.scalar`: the scalar kernel (RK6 steps split at the spall edges and pass boundaries,
   contact events located);
@@ -32,6 +35,6 @@ cache.register()
 
 from .block import LOCKSTEP_LANES  # noqa: E402 (after the cache's registration)
 from .params import MAX_BALLS  # noqa: E402
-from .state import KernelState, integrate, lockstep  # noqa: E402
+from .state import KernelState, integrate, lockstep, rig_arrays  # noqa: E402
 
-__all__ = ["LOCKSTEP_LANES", "MAX_BALLS", "KernelState", "integrate", "lockstep"]
+__all__ = ["LOCKSTEP_LANES", "MAX_BALLS", "KernelState", "integrate", "lockstep", "rig_arrays"]

@@ -186,7 +186,7 @@ def integrate_block(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, p: np
             fstate[b, F_THETA_C], fstate[b, F_THETA_S] = theta, theta_s
             case_y = saved[:, b].copy()
             integrate_case(case_y, fstate[b], istate[b], p[b], offsets, no_slips, False,
-                           no_slips[:0], one)
+                           no_slips[:0], one, None)
             state[:, b] = case_y
             for i in range(n_balls):
                 damped[i, b] = (istate[b, I_FLAGS] >> i) & 1

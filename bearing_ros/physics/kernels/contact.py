@@ -14,6 +14,7 @@ import math
 import numba as nb
 import numpy as np
 
+from .surface import ball_depth
 from .params import (R_C, R_CH, R_CR, R_HALF_CLEARANCE, R_INV_MH, R_INV_MR, R_INV_MS, R_K, R_KH,
                      R_KR, R_LOAD, R_REACTION)
 
@@ -85,9 +86,12 @@ def accelerations(xh: float, yh: float, xr: float, yr: float, vxh: float, vyh: f
 
 @nb.njit(cache=True, fastmath=True, inline="always")
 def contact_force(y: np.ndarray, c: float, s: float, rhs: tuple, flags: int,
-                  spall: int, depth: float, offsets: np.ndarray) -> tuple[float, float]:
+                  spall: int, depth: float, offsets: np.ndarray, balls: np.ndarray | None,
+                  u: float) -> tuple[float, float]:
     """Resultant (sum Q_i cos phi_i, sum Q_i sin phi_i) on the housing, N; cage at (c, s), ball
-    ``spall`` ``depth`` (m) over the spall, the parameters ``rhs`` (:func:`~.params.rhs_scalars`).
+    ``spall`` ``depth`` (m) over the spall, the parameters ``rhs`` (:func:`~.params.rhs_scalars`);
+    ``balls`` None, or the rig's surface profile under the balls, at the fraction ``u`` of the
+    fine step (:mod:`.surface`).
     """
     rx = y[0] - y[2]
     ry = y[1] - y[3]
@@ -98,7 +102,8 @@ def contact_force(y: np.ndarray, c: float, s: float, rhs: tuple, flags: int,
     for i in range(offsets.shape[1]):
         ci, si = rotate(c, s, offsets[0, i], offsets[1, i])
         qx, qy = ball_force(rx, ry, vx, vy, ci, si, rhs[R_HALF_CLEARANCE],
-                            depth if i == spall else 0.0, rhs[R_K], rhs[R_C], (flags >> i) & 1)
+                            ball_depth(balls, i, spall, depth, u), rhs[R_K], rhs[R_C],
+                            (flags >> i) & 1)
         fx += qx
         fy += qy
     return fx, fy

@@ -21,6 +21,8 @@ from .params import (F_COS, F_EPS, F_PHASE, F_SIN, F_THETA_C, F_THETA_S, I_EPS_N
                      P_REL_RATIO, P_SLIP_CAGE, P_SLIP_RATIO)
 from .rk import RK_C, STAGES, rk_step, stage_rotations
 from .spall import next_breakpoint, spall_drop, spall_drop_rate
+from .surface import (ball_depth, depth_rate, keep_force, put_force, rig_aux, rig_balls,
+                      rig_table, surface_step)
 
 _MAX_EVENTS_PER_STEP = 64
 """Most contact events :func:`_advance` locates in one step (more: chatter, left to the next)."""
@@ -30,11 +32,14 @@ _MAX_EVENTS_PER_STEP = 64
 def _advance(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, flags: int,
              p: np.ndarray, offsets: np.ndarray, tau: float, rot_full: np.ndarray,
              y0: np.ndarray, tmp: np.ndarray, k: np.ndarray, rot: np.ndarray,
-             depths: np.ndarray) -> int:
+             depths: np.ndarray, balls: np.ndarray | None, aux: np.ndarray | None,
+             u_step: float) -> int:
     """Advance by tau with constant kinematics and no spall edge inside, locating contact events.
 
     ``rot_full`` holds the stage rotations for tau == h at the current cage speed. The cage's
     (cos, sin) is carried by these rotations and re-synchronised with the angle at breakpoints.
+    ``balls``, ``aux``: None, or the rig's surface under the balls and its force output
+    (:mod:`.surface`), this piece starting at the fraction ``u_step`` of the fine step.
     """
     omega = p[P_OMEGA_CAGE] + fstate[F_EPS] * p[P_SLIP_CAGE]
     spall = istate[I_NEAREST] if istate[I_IN_SPALL] else -1
@@ -58,7 +63,11 @@ def _advance(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, flags: int,
                 rot[j, 0], rot[j, 1] = rot_full[j, 0], rot_full[j, 1]
         else:
             stage_rotations(omega, length, rot)
-        rk_step(y, c0, s0, length, rot, p, flags, spall, geometric, depths, offsets, k, tmp)
+        u0 = u_step + done / p[P_H]
+        u1 = u_step + (done + length) / p[P_H]
+        rk_step(y, c0, s0, length, rot, p, flags, spall, geometric, depths, offsets, k, tmp,
+                balls, u0, u1 - u0)
+        keep_force(aux, k, p, it == 0 and u_step == 0.0)  # the step's start: its first stage
         end_depth = depths[STAGES - 1] if geometric else p[P_DEPTH]
         c1, s1 = rotate(c0, s0, rot[STAGES - 1, 0], rot[STAGES - 1, 1])  # last stage: c = 1
         if switch >= 0:  # reached a located crossing: switch that ball, go on from there
@@ -76,19 +85,22 @@ def _advance(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, flags: int,
         disagree = 0
         for i in range(offsets.shape[1]):
             ci, si = rotate(c1, s1, offsets[0, i], offsets[1, i])
-            d = deflection_of(rx, ry, ci, si, hc, end_depth if i == spall else 0.0)
+            d = deflection_of(rx, ry, ci, si, hc, ball_depth(balls, i, spall, end_depth, u1))
             disagree += (d > 0.0) != ((flags >> i) & 1)
         if disagree == 0 or it >= _MAX_EVENTS_PER_STEP - 2:  # chatter: leave it to next step
             break
         first = 2.0
         for i in range(offsets.shape[1]):
             co, so = offsets[0, i], offsets[1, i]
-            depth = end_depth if i == spall else 0.0
+            depth = ball_depth(balls, i, spall, end_depth, u1)
             d1, r1 = deflection(y, c1, s1, omega, p[P_HALF_CLEARANCE], depth, co, so)
             if (d1 > 0.0) != ((flags >> i) & 1):
                 d0, r0 = deflection(y0, c0, s0, omega, p[P_HALF_CLEARANCE],
-                                    (depths[0] if geometric else p[P_DEPTH]) if i == spall
-                                    else 0.0, co, so)
+                                    ball_depth(balls, i, spall,
+                                               depths[0] if geometric else p[P_DEPTH], u0),
+                                    co, so)
+                r0 -= depth_rate(balls, i, p)
+                r1 -= depth_rate(balls, i, p)
                 if geometric and i == spall:  # the drop moves too
                     r0 -= spall_drop_rate(ph0, prate, p)
                     r1 -= spall_drop_rate(ph0 + prate * length, prate, p)
@@ -113,12 +125,16 @@ def _advance(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, flags: int,
 
 @nb.njit(cache=True, fastmath=True, inline="always")
 def refresh_contact_flags(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
-                          p: np.ndarray, offsets: np.ndarray) -> int:
-    """Contact-damping flags (bit i: ball i) of the current state: on where delta_i > 0."""
+                          p: np.ndarray, offsets: np.ndarray, balls: np.ndarray | None,
+                          u: float) -> int:
+    """Contact-damping flags (bit i: ball i) of the current state: on where delta_i > 0 (with
+    the rig's surface under the balls, ``balls``, at the fraction ``u`` of the fine step,
+    :mod:`.surface`)."""
     spall = istate[I_NEAREST] if istate[I_IN_SPALL] else -1
     flags = 0
     for i in range(offsets.shape[1]):
-        depth = spall_drop(fstate[F_PHASE], p) if i == spall else 0.0
+        depth = ball_depth(balls, i, spall,
+                           spall_drop(fstate[F_PHASE], p) if i == spall else 0.0, u)
         d, _ = deflection(y, fstate[F_COS], fstate[F_SIN], 0.0, p[P_HALF_CLEARANCE], depth,
                           offsets[0, i], offsets[1, i])
         if d > 0.0:
@@ -138,14 +154,16 @@ def set_speeds(p: np.ndarray, omega_shaft: float) -> None:
 @nb.njit(cache=True, fastmath=True, nogil=True)
 def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
                    p: np.ndarray, offsets: np.ndarray, slips: np.ndarray, slip_on: bool,
-                   speeds: np.ndarray, out: np.ndarray) -> None:
+                   speeds: np.ndarray, out: np.ndarray, rig: tuple | None) -> None:
     """Fill out[:, j] with the sensor acceleration at successive fine steps, advancing the state.
 
     Sample j is the acceleration of the state at the start of fine step j; the state then moves
     on by h, split at the spall edges and (with slip) at the pass boundaries. With ``speeds``
     (one shaft speed per step, rad/s: the step's mean speed, so that the angles at the ends of
     the steps are the speed's exact integral) every step first sets the speeds from it, left in
-    ``p`` at the end; empty ``speeds``: the speeds of ``p`` throughout.
+    ``p`` at the end; empty ``speeds``: the speeds of ``p`` throughout. ``rig`` None: the paper's
+    model; else the rig's surface in the deflections and the bearing force on the housing in
+    ``out[2:4]`` (:mod:`.surface`; ``out`` then has four rows).
     """
     h = p[P_H]
     n_balls = offsets.shape[1]
@@ -161,12 +179,14 @@ def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
     flags = istate[I_FLAGS]
     period = p[P_PERIOD]
     nearest_step = int(p[P_NEAREST_STEP])
+    table, balls, aux = rig_table(rig), rig_balls(rig), rig_aux(rig)  # once: no tuple reads after
     for j in range(out.shape[1]):
         out[0, j], out[1, j] = sensor_acceleration(y[2], y[3], y[4], y[5], y[8], y[9], y[10],
                                                    y[11], p[P_KR], p[P_CR], p[P_INV_MR])
         if varying:
             set_speeds(p, speeds[j])
             stage_rotations(p[P_OMEGA_CAGE] + fstate[F_EPS] * p[P_SLIP_CAGE], h, rot_full)
+        surface_step(table, balls, aux, y, fstate, p, offsets)
         left = h
         while left > 0.0:
             rate = p[P_OMEGA_REL] * (1.0 + fstate[F_EPS])
@@ -182,7 +202,7 @@ def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
                     hit = True
             if tau > 0.0:
                 flags = _advance(y, fstate, istate, flags, p, offsets, tau, rot_full, y0, tmp,
-                                 k, rot, depths)
+                                 k, rot, depths, balls, aux, (h - left) / h)
             left -= tau
             if not hit:
                 break
@@ -201,5 +221,6 @@ def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
             half = p[P_HALF_ANGLE]
             inside = (-half <= phase < half) if rate > 0.0 else (-half < phase <= half)
             istate[I_IN_SPALL] = 1 if (inside and p[P_DEPTH] > 0.0) else 0
-            flags = refresh_contact_flags(y, fstate, istate, p, offsets)
+            flags = refresh_contact_flags(y, fstate, istate, p, offsets, balls, (h - left) / h)
+        put_force(aux, out, j)
     istate[I_FLAGS] = flags

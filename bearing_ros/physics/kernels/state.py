@@ -16,6 +16,7 @@ from .params import (F_COS, F_EPS, F_PHASE, F_SIN, F_THETA_C, F_THETA_S, I_EPS_N
                      P_H, P_NEAREST_STEP, P_OMEGA_CAGE, P_OMEGA_REL, P_PERIOD, P_REL_RATIO,
                      ball_offsets, parameters)
 from .scalar import integrate_case, refresh_contact_flags, set_speeds
+from .surface import A_BOUND, N_AUX, N_BALL_ROWS
 
 _NO_SPEEDS = np.empty(0)
 
@@ -37,6 +38,8 @@ class KernelState:
         p: (N_PARAMS,) float64, the parameters, SI (the ``P_*`` slots, built by
             :func:`~.params.parameters`; varying speed changes the speeds in it).
         offsets: (2, N_b) float64, cos and sin of the ball offsets 2 pi i / N_b around the cage.
+        rig: None (the paper's model: the plain kernel), or the arrays of the rig's surface
+            and force output (:func:`rig_arrays`; the kernel's rig variant, :mod:`.surface`).
     """
 
     y: np.ndarray
@@ -44,15 +47,18 @@ class KernelState:
     istate: np.ndarray
     p: np.ndarray
     offsets: np.ndarray
+    rig: tuple | None = None
 
     @classmethod
-    def at_equilibrium(cls, model: Model, step_s: float, slip: float = 0.0) -> KernelState:
+    def at_equilibrium(cls, model: Model, step_s: float, slip: float = 0.0,
+                       rig: tuple | None = None) -> KernelState:
         """A case at its static equilibrium at t = 0 (cage and shaft angles 0), stepping by
-        ``step_s`` (s) with cage slip ``slip`` on its first pass."""
+        ``step_s`` (s) with cage slip ``slip`` on its first pass; ``rig``: see the class (the
+        equilibrium is the model's, without the surface)."""
         state = cls(y=static_equilibrium(model), fstate=np.zeros(N_FSTATE),
                     istate=np.zeros(N_ISTATE, dtype=np.int64),
                     p=np.zeros(N_PARAMS),  # no model before: install() finds no ball spall
-                    offsets=ball_offsets(model.n_balls))
+                    offsets=ball_offsets(model.n_balls), rig=rig)
         state.fstate[F_EPS] = slip
         state.fstate[F_COS], state.fstate[F_SIN] = 1.0, 0.0
         state.install(model, step_s)
@@ -80,7 +86,9 @@ class KernelState:
         self.istate[I_IN_SPALL] = int(model.defect_depth > 0
                                       and abs(phase) < model.defect_half_angle)
         self.istate[I_FLAGS] = refresh_contact_flags(self.y, self.fstate, self.istate, self.p,
-                                                     self.offsets)
+                                                     self.offsets,
+                                                     None if self.rig is None else self.rig[1],
+                                                     1.0)
 
     def set_speed(self, omega_shaft: float) -> None:
         """Set the shaft speed (rad/s) and the speeds that follow from it (after a varying-speed
@@ -95,8 +103,9 @@ class KernelState:
     @property
     def lockstep_capable(self) -> bool:
         """Whether this case may run in a :func:`lockstep` block: not a geometric spall (whose
-        drop changes within a step, which the block's per-step depth cannot follow)."""
-        return self.p[P_GEOMETRIC] == 0.0
+        drop changes within a step, which the block's per-step depth cannot follow), not a rig
+        (the block has no rig variant)."""
+        return self.p[P_GEOMETRIC] == 0.0 and self.rig is None
 
     @property
     def lockstep_group(self) -> tuple[int, float, float]:
@@ -132,17 +141,36 @@ class KernelState:
 def integrate(state: KernelState, slips: np.ndarray, slip_on: bool, out: np.ndarray,
               speeds: np.ndarray | None = None) -> None:
     """Advance ``state`` by ``out.shape[1]`` fine steps; ``out[:, j]`` gets the sensor
-    acceleration (X_r'', Y_r''), m/s^2, at the start of step j. With ``slip_on`` every pass
-    boundary takes the next value of ``slips`` (from index ``state.istate`` keeps). With
-    ``speeds`` (``out.shape[1]`` shaft speeds, rad/s, each the mean over its step) the speed
-    varies step by step and the state's speeds are those of the last step afterwards."""
+    acceleration (X_r'', Y_r''), m/s^2, at the start of step j, and with a rig
+    (:attr:`KernelState.rig`) rows 2-3 the bearing force on the housing then, static load
+    removed, N (``out`` has 2 rows, or 4 with a rig). With ``slip_on`` every pass boundary takes
+    the next value of ``slips`` (from index ``state.istate`` keeps). With ``speeds``
+    (``out.shape[1]`` shaft speeds, rad/s, each the mean over its step) the speed varies step by
+    step and the state's speeds are those of the last step afterwards."""
+    if out.shape[0] != (2 if state.rig is None else 4):
+        raise ValueError(f"out must have {2 if state.rig is None else 4} rows, got "
+                         f"{out.shape[0]}")
     if speeds is None:
         speeds = _NO_SPEEDS
     elif speeds.shape != (out.shape[1],):
         raise ValueError(f"speeds must hold one value per step ({out.shape[1]}), "
                          f"got shape {speeds.shape}")
     integrate_case(state.y, state.fstate, state.istate, state.p, state.offsets, slips, slip_on,
-                   speeds, out)
+                   speeds, out, state.rig)
+
+
+def rig_arrays(table: np.ndarray | None, n_balls: int) -> tuple:
+    """The kernel's rig tuple (:mod:`.surface`) for the race profiles ``table`` ((2, nt + 1),
+    m: outer and inner race at the angles 2 pi k / nt, the last column repeating the first), or
+    None: no surface, the force output alone."""
+    if table is None:
+        table = np.zeros((2, 1))
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    if table.ndim != 2 or table.shape[0] != 2 or table.shape[1] == 2:
+        raise ValueError(f"a surface table is (2, nt + 1) with nt >= 2, got {table.shape}")
+    aux = np.zeros(N_AUX)
+    aux[A_BOUND] = np.abs(table[0]).max() + np.abs(table[1]).max()
+    return table, np.zeros((N_BALL_ROWS, n_balls)), aux
 
 
 def lockstep(states: Sequence[KernelState], steps: int) -> np.ndarray:
