@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     model = make_model(bearing_from_args(args), operating, rig.structure)
     seed = None if args.seed is None or args.seed < 0 else args.seed
     options = dict(settle_s=args.settle_s, seed=seed, cage_slip=args.cage_slip,
-                   rpm_profile=profile, defect_growth_mm_per_h=args.defect_growth_mm_per_h)
+                   rpm_profile=profile, defect_growth_mm_per_h=args.defect_growth_mm_per_h,
+                   realism=rig.realism, sensor_gain=rig.sensor_gain)
     noise_rms, clean = args.noise_rms, None
     if args.snr_db is not None or rig.sensor_gain != 1.0:
         clean = simulate(model, args.duration_s, args.fs, **options)

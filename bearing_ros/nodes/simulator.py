@@ -23,7 +23,8 @@ the stream metadata's ``rpm_profile`` giving the speed over the sample clock;
 ``GROWTH_META_MM`` of growth, holds the width in force; a load or speed change keeps the grown
 width, a new ``defect_width_mm`` starts again from it);
 ``bearing`` (or ``bearing_file``: a user's geometry), ``fs_hz``, ``noise_rms``, ``cage_slip`` and
-``seed`` and ``structure_file`` (the rig: :mod:`bearing_ros.physics.rig`) restart it from
+``seed`` and ``structure_file`` (the rig: :mod:`bearing_ros.physics.rig`, its sources and
+measurement chain simulated by the integrator) restart it from
 static equilibrium (the sample index runs on; the metadata says from
 which sample the change holds and, with ``continuous: false``, that the signal does not run on
 across it). ``sensor_gain`` scales the acceleration from the next chunk on (no restart): the
@@ -174,7 +175,9 @@ class Settings:
                                             self.filed_rig.structure), self.fs_hz,
                                  seed=None if self.seed < 0 else self.seed,
                                  cage_slip=self.cage_slip,
-                                 defect_growth_mm_per_h=self.defect_growth_mm_per_h)
+                                 defect_growth_mm_per_h=self.defect_growth_mm_per_h,
+                                 realism=self.filed_rig.realism,
+                                 sensor_gain=self.filed_rig.sensor_gain)
         sim.next(int(round(SETTLE_S * self.fs_hz)))
         return sim
 
