@@ -34,7 +34,7 @@ from .errors import (EXIT_BROKEN_PIPE, EXIT_ERROR, expected, one_line, raise_ter
                      stop_status)
 
 COMMANDS = ("info", "run", "param", "simulate", "bench", "analyze", "bench_monitor", "demo",
-            "bench_pairs", "sweep", "log", "bench_recorder", "dataset")
+            "bench_pairs", "sweep", "log", "bench_recorder", "dataset", "fit_rig")
 
 
 class Parser(argparse.ArgumentParser):

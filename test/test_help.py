@@ -11,7 +11,7 @@ import pytest
 from bearing_ros import cli
 
 COMMANDS = ("info", "run", "param", "simulate", "bench", "analyze", "bench-monitor", "demo",
-            "bench-pairs", "sweep", "log", "bench-recorder")
+            "bench-pairs", "sweep", "log", "bench-recorder", "fit-rig")
 
 
 def help_of(capsys, *argv: str) -> str:

@@ -250,13 +250,16 @@ class StreamingSimulator:
             decimated stream; its ``cage_slip`` holds when ``cage_slip`` is 0.
         sensor_gain: the gain the caller puts on the output (the DAQ's numbers are divided by
             it, see :mod:`~bearing_ros.physics.rig`).
+        force_output: output the bearing force on the housing (N, static load removed, through
+            the decimation filter) instead of the sensor acceleration, the chain not run (the
+            source spectrum of :mod:`~bearing_ros.analysis.rigfit`).
     """
 
     def __init__(self, model: Model, fs_hz: float = FS_HZ, *, noise_rms: float = 0.0,
                  seed: int | None = None, cage_slip: float = 0.0,
                  defect_growth_mm_per_h: float = 0.0,
                  rpm_profile: SpeedProfile | None = None, realism: Realism | None = None,
-                 sensor_gain: float = 1.0) -> None:
+                 sensor_gain: float = 1.0, force_output: bool = False) -> None:
         if not isinstance(model, Model):
             raise ValueError("model must be a bearing_ros.physics.model.Model, "
                              f"got {type(model).__name__}")
@@ -282,17 +285,17 @@ class StreamingSimulator:
         self._slips = np.zeros(1)
         first_slip = self._draw_slips(1)[0] if self._cage_slip > 0 else 0.0
         self._kernel = KernelState.at_equilibrium(model, self._step_s(), first_slip,
-                                                  self._kernel_rig(model))
+                                                  self._kernel_rig(model, force_output))
         self._rows = 2 if self._kernel.rig is None else 4  # the kernel's output rows
         self._chain = None
-        if self._realism.chain_on:
+        if self._realism.chain_on and not force_output:
             from .chain import OutputChain
 
             self._chain = OutputChain(self._realism, self._fs,
                                       _check_positive("sensor_gain", sensor_gain), seed,
                                       lowpass_taps(1))
-        self._take = slice(2, 4) if self._chain is not None and self._chain.uses_force \
-            else slice(0, 2)  # the rows the output is made of: the bearing force, or the sensor
+        uses_force = force_output or (self._chain is not None and self._chain.uses_force)
+        self._take = slice(2, 4) if uses_force else slice(0, 2)  # the bearing force, the sensor
         self._model = model
         if rpm_profile is not None and not isinstance(rpm_profile, SpeedProfile):
             raise ValueError("rpm_profile must be a bearing_ros.physics.speed.SpeedProfile, "
@@ -306,9 +309,9 @@ class StreamingSimulator:
         self._produced = -1  # index of the last fine sample integrated
         self._emitted = 0
 
-    def _kernel_rig(self, model: Model) -> tuple | None:
+    def _kernel_rig(self, model: Model, force_output: bool) -> tuple | None:
         """The kernel's rig arrays for :attr:`realism` (None: the plain kernel)."""
-        if not self._realism.kernel_rig:
+        if not (self._realism.kernel_rig or force_output):
             return None
         table = None
         if self._realism.surface.on:
