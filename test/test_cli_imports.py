@@ -24,9 +24,11 @@ print(json.dumps({"status": status, "heavy": sorted(m for m in %r if m in sys.mo
                   "physics_model": "bearing_ros.physics.model" in sys.modules}))
 """ % (HEAVY,)
 
-READS_THE_MODEL = {"--help", "info", "simulate", "analyze", "bench-monitor", "demo", "sweep"}
+READS_THE_MODEL = {"--help", "info", "simulate", "analyze", "bench-monitor", "demo", "sweep",
+                   "bench", "fit-rig"}
 """Commands whose parser states bearing_ros.physics.model's facts (Operating's defaults, the
-conditions) and so imports it (which loads SciPy only in the functions that solve)."""
+conditions, the structure file's keys: ``bench`` and ``fit-rig`` too) and so imports it (which
+loads SciPy only in the functions that solve)."""
 ALLOWED = {
     ("info",): {"scipy"},  # the Hertz contact stiffness it prints: scipy.special, brentq
     ("run", "--help"): {"rclpy", "numba", "scipy"},  # every node's parameters, from the nodes

@@ -3,10 +3,13 @@
 
 from __future__ import annotations
 
+import json
+import re
 from dataclasses import fields
 
 import numpy as np
 import pytest
+import yaml
 
 from bearing_ros import cli
 from bearing_ros.analysis.stream_facts import MonitorSettings, StreamFacts
@@ -18,6 +21,7 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Structure
 from bearing_ros.physics.rig import RIG_KEYS, SWITCHES, Rig, load_rig_file
 
+from conftest import REPO
 from monitor_support import FS, NOISE_RMS, simulated, small_calibrator
 
 
@@ -130,3 +134,41 @@ def test_simulator_settings_read_the_file_and_take_a_live_gain(tmp_path) -> None
     rig.write_text("sensor_gian: 1\n")
     with pytest.raises(ValueError, match="unknown key 'sensor_gian'"):
         Settings.from_values(dict(values, structure_file=str(rig) + ""), plain)
+
+
+# --- the rig's sections (issue 21) ----------------------------------------------------------
+
+RIGS = REPO / "config" / "rigs"
+
+
+def test_the_shipped_paper_rig_is_the_default_and_the_cwru_rig_says_what_it_fitted() -> None:
+    assert load_rig_file(RIGS / "paper.yaml") == Rig()
+    cwru = load_rig_file(RIGS / "cwru_drive_end.yaml")
+    assert json.loads(cwru.fitted_on)["record"] == "cwru_97_Normal_0_DE.npy"
+    assert cwru.realism.modes and cwru.realism.surface.on and cwru.realism.daq.on
+    assert any("impact level is not predicted" in line for line in cwru.not_identified)
+
+
+def test_a_rig_file_round_trips_through_its_mapping(tmp_path) -> None:
+    rig = load_rig_file(RIGS / "cwru_drive_end.yaml")
+    path = tmp_path / "again.yaml"
+    path.write_text(yaml.safe_dump(rig.as_dict()))
+    assert load_rig_file(path) == rig
+
+
+@pytest.mark.parametrize("content, words", [
+    ("modes: [{f_hz: 3000, zeta: 0.02}]", "modes[0] needs participation_m_s2_per_n"),
+    ("modes: [{f_hz: -1, zeta: 0.02, participation_m_s2_per_n: 1}]", "modes[0].f_hz must be"),
+    ("surface: {roughness_um: 99}", "surface.roughness_um must be a number in"),
+    ("surface: {waves_split: 30, waves_max: 20}", "must not exceed"),
+    ("daq: {noise: 1}", "unknown key daq.noise"),
+    ("machine: {force_n_per_rthz: 0.1}", "need modes"),
+    ("tones: {f_hz: 5}", "tones must be a list"),
+    ("jitter: {cage_slip: 0.5}", "cage_slip must be"),
+])
+def test_bad_sections_are_one_line_naming_the_key(tmp_path, content, words) -> None:
+    path = tmp_path / "rig.yaml"
+    path.write_text(content + "\n")
+    with pytest.raises(ValueError, match=re.escape(words)) as info:
+        load_rig_file(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)

@@ -19,7 +19,12 @@ defaults and the integrator's default rate), for every condition (normal, outer,
   (``BATCH_CASES`` cases: the conditions in turn at clearances 5-40 um, ``BATCH_DURATION_S`` each,
   model set-up included), best of ``BATCH_REPEATS`` after a short warm-up batch;
 - ``startup_s``: wall time from launching a fresh Python process to its first 0.1 s chunk
-  (warm JIT cache).
+  (warm JIT cache);
+- with a rig (``bench --structure-file``, :class:`~bearing_ros.physics.rig.Realism`):
+  ``rtf_rig_<condition>``, the single-stream real-time factor with the rig's sources and chain,
+  and ``rig_rtf_ratio_<condition>``, it over the plain model's, both in CPU time
+  (``time.process_time``, steadier than wall time on a shared machine), each the best of
+  ``REPEATS`` runs, plain and rig in turn.
 
 Timings share the machine with whatever else runs on it.
 """
@@ -29,11 +34,15 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..defaults import CHUNK_S, FS_HZ
 from ..physics.model import CONDITIONS, Operating, make_model
+
+if TYPE_CHECKING:
+    from ..physics.rig import Realism, Rig
 
 RTF_DURATION_S = 1.0
 REPEATS = 3
@@ -61,8 +70,31 @@ def _relative_rms_error(model_condition: str, accel_x: np.ndarray, reference_x: 
     return float(np.sqrt(np.mean(diff**2) / np.mean(reference_x[:n] ** 2)))
 
 
-def measure() -> dict[str, float]:
-    """Every figure of the benchmark, measured now."""
+def rig_figures(models: dict, realism: Realism, sensor_gain: float = 1.0
+                ) -> dict[str, float]:
+    """``rtf_rig_<condition>`` and ``rig_rtf_ratio_<condition>`` (module docstring)."""
+    from ..physics.integrator import StreamingSimulator
+
+    n = int(round(RTF_DURATION_S * FS_HZ))
+    StreamingSimulator(models["outer"], FS_HZ, realism=realism,
+                       sensor_gain=sensor_gain).next(256)  # load the rig variant
+    result: dict[str, float] = {}
+    for condition, model in models.items():
+        best = {False: np.inf, True: np.inf}
+        for _ in range(REPEATS):
+            for rig in (False, True):
+                sim = StreamingSimulator(model, FS_HZ, realism=realism if rig else None,
+                                         sensor_gain=sensor_gain)
+                start = time.process_time()
+                sim.next(n)
+                best[rig] = min(best[rig], time.process_time() - start)
+        result[f"rtf_rig_{condition}"] = RTF_DURATION_S / best[True]
+        result[f"rig_rtf_ratio_{condition}"] = best[False] / best[True]
+    return result
+
+
+def measure(rig: Rig | None = None) -> dict[str, float]:
+    """Every figure of the benchmark, measured now (with ``rig``: its figures too)."""
     # numba and scipy.integrate load here, not at import (every command imports this for --help).
     from ..physics.batch import simulate_batch
     from ..physics.integrator import (StreamingSimulator, decimate_from_start, oversample_for,
@@ -126,4 +158,6 @@ def measure() -> dict[str, float]:
     out = subprocess.run([sys.executable, "-c", FIRST_CHUNK, repr(time.time())],
                          capture_output=True, text=True, check=True)
     result["startup_s"] = float(out.stdout.strip().splitlines()[-1])
+    if rig is not None:
+        result.update(rig_figures(models, rig.realism, rig.sensor_gain))
     return result

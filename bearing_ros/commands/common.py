@@ -108,10 +108,11 @@ def bearing_from_args(args: argparse.Namespace) -> Bearing | None:
 def add_structure_argument(parser: argparse.ArgumentParser, role: str) -> None:
     """``--structure-file YAML``: the rig (:mod:`bearing_ros.physics.rig`); ``role`` says what
     it is to this command."""
-    from ..physics.rig import RIG_KEYS
+    from ..physics.rig import RIG_KEYS, SECTION_KEYS
 
     parser.add_argument("--structure-file", metavar="YAML",
-                        help=f"{role}: YAML mapping of any of {', '.join(RIG_KEYS)}")
+                        help=f"{role}: YAML mapping of any of {', '.join(RIG_KEYS)} and the "
+                             f"sections {', '.join(SECTION_KEYS)} (docs/rig.md)")
 
 
 def rig_from_args(args: argparse.Namespace) -> Rig:
