@@ -22,9 +22,11 @@ FS = 25600.0
 M = oversample_for(FS)
 SURFACE = Surface(waviness_um=0.1, roughness_um=0.03, waves_split=20, waves_max=300, seed=7)
 TOLERANCE = 2e-3  # relative RMS, as test_integrator's against the reference
-SURFACE_TOLERANCE = 1e-2
-"""With a surface: the kernel's first-order hold of the profile at the fine rate costs 0.3 % of
-the amplitude at 2 kHz, 2 % at 5 kHz (measured 0.35 % on an outer-race fault)."""
+SURFACE_TOLERANCE = 3e-2
+"""With a surface: the kernel's first-order hold of the profile at the fine rate (76.8 kHz)
+costs sinc^2(f / f_fine) of the amplitude: 0.3 % at 2 kHz, 2 % at 5 kHz, 3-4 % at the paper's
+sensor resonance (6.8-8.9 kHz), where a healthy bearing's surface vibration rings (measured: 2.0 %
+relative RMS over 0.02 s, healthy 6206; 0.35 % on an outer-race fault, whose impacts dominate)."""
 
 
 def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
