@@ -14,12 +14,13 @@ Order, per output sample k at t_k = k / fs (two axes, each apart)::
 ``th_k`` and ``w_k`` are the shaft angle (the integral of the speed profile) and speed. ``D`` is
 the DAQ's anti-alias filter, at the output rate: the decimation filter's specification (pass band
 to 0.4 fs, 80 dB from 0.5 fs; :func:`~bearing_ros.physics.integrator.lowpass_taps` with no
-decimation), so white noise added before it rolls off as a real DAQ's floor does. The bearing
-force already went through the decimation filter, which is that filter at the fine rate, and
-the modes are linear, so running them at the output rate after it is exact up to the bilinear
-transform (each mode pre-warped at its own frequency); a mode at or above 0.5 fs is out of the
-output's band and is left out. Every filter's state, the random streams, the tones' phases and
-the shaft angle carry across chunks: any chunking gives the one-shot stream (tested).
+decimation, its taps given by the integrator: this module imports nothing of it), so white noise
+added before it rolls off as a real DAQ's floor does. The bearing force already went through the
+decimation filter, which is that filter at the fine rate, and the modes are linear, so running them
+at the output rate after it is exact up to the bilinear transform (each mode pre-warped at its own
+frequency); a mode at or above 0.5 fs is out of the output's band and is left out. Every filter's
+state, the random streams, the tones' phases and the shaft angle carry across chunks: any chunking
+gives the one-shot stream (tested).
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from typing import TYPE_CHECKING
 import numba as nb
 import numpy as np
 
-from .integrator import decimate
 from .rig import Mode, Realism
 
 if TYPE_CHECKING:
@@ -211,7 +211,7 @@ class OutputChain:
             white[2:] = self._noise_rng.standard_normal((n, 2)).T
         full = np.concatenate([self._history, white * self._sigmas[:, None]], axis=1)
         self._history = full[:, n:]
-        return decimate(full, self._taps, 1, n)
+        return np.stack([np.convolve(row, self._taps, "valid") for row in full])
 
     def _shaft_forces(self, first: int, n: int, profile: SpeedProfile) -> np.ndarray:
         """1x and 2x forces at samples first .. first + n - 1, N (2, n)."""
