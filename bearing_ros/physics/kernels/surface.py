@@ -124,7 +124,7 @@ def profile_at(table: np.ndarray, row: int, angle: float, scale: float) -> float
     return table[row, k] + t * (table[row, k + 1] - table[row, k])
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")  # a call per fine step cost the variant 25 %
 def _surface_step(table: np.ndarray, balls: np.ndarray, aux: np.ndarray, y: np.ndarray,
                   fstate: np.ndarray, p: np.ndarray, offsets: np.ndarray) -> None:
     nt = table.shape[1] - 1
