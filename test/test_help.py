@@ -12,7 +12,7 @@ import pytest
 from bearing_ros import cli
 
 COMMANDS = ("info", "run", "param", "watch", "simulate", "bench", "analyze", "bench-monitor",
-            "demo", "bench-pairs", "sweep", "log", "bench-recorder")
+            "demo", "bench-pairs", "sweep", "log", "bench-recorder", "fit-rig")
 
 
 def help_of(capsys, *argv: str) -> str:
