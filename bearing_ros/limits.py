@@ -1,7 +1,9 @@
 """The ranges of the numbers a person types: one table read by the command-line options
 (:mod:`bearing_ros.commands.common`), the node parameters (:mod:`bearing_ros.nodes.common`) and
-the model's own checks (:class:`bearing_ros.physics.model.Operating`), so that a value is
-accepted or refused in the same way, with the same one-line reason, wherever it is given.
+the model's own checks (:class:`bearing_ros.physics.model.Operating`) and the stream metadata's
+(:meth:`bearing_ros.io.stream.StreamMeta.checked`), so that a value is accepted or refused in the
+same way, with the same one-line reason, wherever it is given. A refusal that echoes a value
+shows it through :func:`shown`: the first :data:`SHOWN_CHARS` characters and the length.
 
 Pure Python; it imports nothing of the package, so every layer may read it.
 """
@@ -47,42 +49,77 @@ class Limit:
         return f"{text} {self.unit}" if self.unit else text
 
     def contains(self, value: float) -> bool:
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond any float
+            return False
         above = value > self.low if self.low_open else value >= self.low
         return math.isfinite(value) and above and value <= self.high
 
-    def refusal(self, value: Any) -> str | None:
-        """Why ``value`` is refused (``must lie in [0, 500] um, got 900``), or None."""
+    def refusal(self, value: Any, echo: bool = True) -> str | None:
+        """Why ``value`` is refused (``must lie in [0, 500] um, got 900``), or None; without
+        ``echo`` the value is not shown (a value read from a user's file)."""
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            return f"must be a number, got {value!r}"
+            return "must be a number" + (f", got {shown(value)}" if echo else "")
         if self.integer and not isinstance(value, numbers.Integral):
-            return f"must be a whole number in {self.interval()}, got {value!r}"
+            return (f"must be a whole number in {self.interval()}"
+                    + (f", got {shown(value)}" if echo else ""))
         if not self.contains(value):
-            return (f"must lie in {self.interval()}, got {_number(value)}"
+            return (f"must lie in {self.interval()}" + (f", got {_number(value)}" if echo else "")
                     + (f" ({self.note})" if self.note else ""))
         return None
 
-    def reason(self, name: str, value: Any) -> str | None:
+    def reason(self, name: str, value: Any, echo: bool = True) -> str | None:
         """Why ``value`` is refused for ``name`` (one line), or None when it is taken."""
-        refusal = self.refusal(value)
+        refusal = self.refusal(value, echo)
         return None if refusal is None else f"{name} {refusal}"
 
-    def check(self, name: str, value: Any) -> Any:
+    def check(self, name: str, value: Any, echo: bool = True) -> Any:
         """``value`` itself when it is taken.
 
         Raises:
             ValueError: with :meth:`reason`.
         """
-        reason = self.reason(name, value)
+        reason = self.reason(name, value, echo)
         if reason:
             raise ValueError(reason)
         return value
 
 
+SHOWN_CHARS = 80
+"""How much of a value a refusal echoes (:func:`shown`)."""
+
+
+def shown(value: Any, quote: bool = True) -> str:
+    """A value as a refusal echoes it: its ``repr`` (a text without quotes when not
+    ``quote``: a path), or for a longer one its first :data:`SHOWN_CHARS` characters and its
+    length (``'xxxx...'... (10000000 characters)``), so that a 10 MB value makes no 10 MB log
+    line."""
+    if isinstance(value, str):
+        head = value[:SHOWN_CHARS]
+        text = repr(head) if quote else head
+        return text if len(value) <= SHOWN_CHARS else f"{text}... ({len(value)} characters)"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        text = repr(value)
+    elif isinstance(value, numbers.Integral):  # a 5000-digit integer has no repr
+        text = str(int(value)) if int(value).bit_length() <= 256 else _number(value)
+    else:
+        text = repr(float(value))
+    if len(text) <= SHOWN_CHARS:
+        return text
+    return f"{text[:SHOWN_CHARS]}... ({len(text)} characters)"
+
+
 def _number(value: float) -> str:
-    """``20000``, ``2147483647``, ``0.2``, ``1e+06`` (whole numbers in full up to 1e10)."""
-    if math.isfinite(value) and float(value).is_integer() and abs(value) < 1e10:
-        return str(int(value))
-    return f"{value:g}"
+    """``20000``, ``2147483647``, ``0.2``, ``1e+06`` (whole numbers in full up to 1e10; an
+    integer beyond any float by its digit count)."""
+    try:
+        number = float(value)
+    except OverflowError:
+        return f"an integer of {int(value).bit_length()} bits"
+    if math.isfinite(number) and number.is_integer() and abs(number) < 1e10:
+        return str(int(number))
+    return f"{number:g}"
 
 
 LIMITS: Mapping[str, Limit] = MappingProxyType({
@@ -156,3 +193,18 @@ ANALYSED_RPM = replace(LIMITS["rpm"], description="shaft speed", low_open=True,
                        note="the analysis needs a turning shaft; 0 is a stopped machine")
 """The shaft speed of a record to analyse (``analyze``, ``sweep``): a stopped machine has no
 fault frequencies."""
+
+STREAM_META_LIMITS: Mapping[str, Limit] = MappingProxyType({
+    "fs_hz": LIMITS["record_fs_hz"],
+    "first_sample": Limit("stream index of the first sample the metadata holds for", 0,
+                          2**63 - 1, integer=True),
+    "chunk_s": replace(LIMITS["max_chunk_s"], description="nominal chunk duration (0: not "
+                       "stated)", low=0.0),
+    "noise_rms": LIMITS["noise_rms"],
+    "seed": LIMITS["seed"],
+    "defect_growth_mm_per_h": LIMITS["defect_growth_mm_per_h"],
+})
+"""The ranges of the numeric fields of stream metadata (:class:`bearing_ros.io.stream.
+StreamMeta`; those of its operating point are :class:`~bearing_ros.physics.model.Operating`'s,
+its speed profile's :class:`~bearing_ros.physics.speed.SpeedProfile`'s): the sample rate is a
+record's (a real sensor's may be low), a chunk at most the longest the monitor analyses."""

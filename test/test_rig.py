@@ -40,7 +40,7 @@ def test_a_file_sets_what_it_names_and_keeps_the_rest(tmp_path) -> None:
 
 @pytest.mark.parametrize("content, words", [
     ("housing_mas_kg: 0.5\n", "unknown key 'housing_mas_kg'"),
-    ("poisson: 0.7\n", "poisson must lie in (0, 0.5], got 0.7"),
+    ("poisson: 0.7\n", "poisson must lie in (0, 0.5]"),
     ("sensor_gain: 0\n", "sensor_gain must lie in (0, 100]"),
     ("housing_mass_kg: heavy\n", "housing_mass_kg must be a number"),
     ("- 1\n- 2\n", "a structure file is a mapping"),
@@ -53,6 +53,7 @@ def test_bad_files_are_one_line_naming_file_and_key(tmp_path, capsys, content, w
         load_rig_file(path)
     assert str(info.value).startswith(f"{path}: ") and words in str(info.value)
     assert "\n" not in str(info.value)
+    assert "0.7" not in str(info.value) and "heavy" not in str(info.value)  # no value echoed
     assert cli.main(["simulate", "--structure-file", str(path), "-o",
                      str(tmp_path / "x.npz")]) == 2
     err = capsys.readouterr().err.strip()

@@ -70,6 +70,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..defaults import WINDOW_S
+from ..limits import LIMITS, shown
 from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
 from .diagnostics import Analysis, analyze
@@ -419,11 +420,17 @@ def fit_baseline(report: HealthReport, features: Mapping[str, float], point: Ope
 
 
 def check_baseline_clearance(clearance_um: float, clearance_sd_um: float) -> None:
-    """Raise ValueError (one line) unless both are finite and non-negative."""
+    """Raise ValueError (one line) unless both are finite and non-negative and no more than
+    a clearance may be (:data:`~bearing_ros.limits.LIMITS`), so that a value no model takes is
+    refused when it is given, not at the window it marks."""
     if not (math.isfinite(clearance_um) and clearance_um >= 0
             and math.isfinite(clearance_sd_um) and clearance_sd_um >= 0):
         raise ValueError(f"baseline clearance {clearance_um:g} +/- {clearance_sd_um:g} um: "
                          "finite non-negative values needed")
+    limit = LIMITS["clearance_um"]
+    if not (limit.contains(clearance_um) and limit.contains(clearance_sd_um)):
+        raise ValueError(f"baseline clearance {clearance_um:g} +/- {clearance_sd_um:g} um: "
+                         f"each must lie in {limit.interval()}")
 
 
 def class_clearance(iso_class: str, bearing: Bearing) -> tuple[float, float]:
@@ -435,7 +442,7 @@ def class_clearance(iso_class: str, bearing: Bearing) -> tuple[float, float]:
     """
     table = clearance_table(bearing.bore)
     if iso_class not in table:
-        raise ValueError(f"no ISO class {iso_class!r} for the {bearing.name}; classes: "
+        raise ValueError(f"no ISO class {shown(iso_class)} for the {bearing.name}; classes: "
                          + ", ".join(table))
     low, high = table[iso_class]
     return (low + high) / 2, (high - low) / math.sqrt(12.0)
@@ -458,7 +465,7 @@ def baseline_clearance(text: str, bearing: Bearing | None
         value = float(text)
     except ValueError:
         if bearing is None:
-            raise ValueError(f"baseline {text!r}: an ISO class needs the bearing, not known "
+            raise ValueError(f"baseline {shown(text)}: an ISO class needs the bearing, not known "
                              "yet (no stream metadata)") from None
         clearance, sd = class_clearance(text, bearing)
         return clearance, sd, f"ISO class {text} assumed"

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -21,6 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import load_config, load_yaml
+from ..limits import shown
 
 STEEL_DENSITY_KG_M3 = 7850.0
 DEFAULT_GROOVE_RATIO = 0.52
@@ -91,7 +93,7 @@ class Bearing:
 def _validate(b: Bearing) -> None:
     def need(ok: bool, message: str) -> None:
         if not ok:
-            raise BearingError(f"bearing {b.name!r}: {message}")
+            raise BearingError(f"bearing {shown(b.name)}: {message}")
 
     need(isinstance(b.balls, int) and b.balls >= 3, f"balls must be an integer >= 3, got {b.balls}")
     for attr in ("ball_diameter", "pitch_diameter", "inner_raceway", "outer_raceway", "bore",
@@ -132,21 +134,26 @@ def bearing_from_mapping(name: str, data: Mapping[str, Any]) -> Bearing:
         BearingError: on missing or unknown keys, non-numeric values or non-physical geometry.
     """
     if not isinstance(data, Mapping):
-        raise BearingError(f"bearing {name!r}: expected a mapping of geometry keys")
+        raise BearingError(f"bearing {shown(name)}: expected a mapping of geometry keys")
     if "name" in data:
         name, data = str(data["name"]), {k: v for k, v in data.items() if k != "name"}
     missing = [key for key in _REQUIRED if key not in data]
     if missing:
-        raise BearingError(f"bearing {name!r}: missing {', '.join(missing)}")
-    unknown = sorted(set(data) - set(_REQUIRED) - set(_OPTIONAL))
+        raise BearingError(f"bearing {shown(name)}: missing {', '.join(missing)}")
+    unknown = sorted(str(k) for k in set(data) - set(_REQUIRED) - set(_OPTIONAL))
     if unknown:
-        raise BearingError(f"bearing {name!r}: unknown key(s) {', '.join(unknown)}")
-    try:
-        values = {key: float(value) for key, value in data.items()}
-    except (TypeError, ValueError) as exc:
-        raise BearingError(f"bearing {name!r}: geometry values must be numbers ({exc})") from exc
+        raise BearingError(f"bearing {shown(name)}: unknown key(s) "
+                           f"{shown(', '.join(unknown), False)}")
+    values = {}
+    for key, value in data.items():  # the value is not echoed: a file's text stays out of logs
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise BearingError(f"bearing {shown(name)}: {key} must be a number")
+        try:
+            values[key] = float(value)
+        except OverflowError:
+            raise BearingError(f"bearing {shown(name)}: {key} is too large") from None
     if values["balls"] != int(values["balls"]):
-        raise BearingError(f"bearing {name!r}: balls must be an integer")
+        raise BearingError(f"bearing {shown(name)}: balls must be an integer")
     d_b = values["ball_diameter_mm"] * 1e-3
     d_m = values["pitch_diameter_mm"] * 1e-3
     alpha = math.radians(values["contact_angle_deg"])
@@ -187,7 +194,8 @@ def get_bearing(name: str) -> Bearing:
     """
     entries = catalogue()
     if name not in entries:
-        raise BearingError(f"unknown bearing {name!r}; known: {', '.join(sorted(entries))}")
+        raise BearingError(f"unknown bearing {shown(name)}; known: "
+                           f"{', '.join(sorted(entries))}")
     return bearing_from_mapping(name, entries[name])
 
 
@@ -207,7 +215,8 @@ def bearings_in(data: Any, source: str) -> dict[str, Mapping[str, Any]]:
         return {str(k): v for k, v in data.items()}
     if any(nested):
         named = ", ".join(str(k) for k, v in data.items() if isinstance(v, Mapping))
-        raise BearingError(f"{source}: mixes geometry keys with named entries ({named})")
+        raise BearingError(f"{source}: mixes geometry keys with named entries "
+                           f"({shown(named, False)})")
     return {str(data.get("name", source)): data}
 
 
@@ -236,15 +245,17 @@ def load_bearing_file(path: str | Path, name: str | None = None) -> Bearing:
     """
     entries = bearing_file_entries(path)
     if name is None and len(entries) > 1:
-        raise BearingError(f"{path}: holds {len(entries)} bearings ({', '.join(entries)}); "
+        raise BearingError(f"{shown(str(path), False)}: holds {len(entries)} bearings "
+                           f"({shown(', '.join(entries), False)}); "
                            "name the one to use (--bearing NAME, or the bearing parameter)")
     if name is not None and name not in entries:
-        raise BearingError(f"{path}: no bearing {name!r}; it holds {', '.join(entries)}")
+        raise BearingError(f"{shown(str(path), False)}: no bearing {shown(name)}; it holds "
+                           f"{shown(', '.join(entries), False)}")
     key = next(iter(entries)) if name is None else name
     try:
         return bearing_from_mapping(key, entries[key])
     except BearingError as exc:
-        raise BearingError(f"{path}: {exc}") from None
+        raise BearingError(f"{shown(str(path), False)}: {exc}") from None
 
 
 # --- kinematics -------------------------------------------------------------------------------

@@ -80,7 +80,7 @@ from typing import Literal
 
 import numpy as np
 
-from ..limits import LIMITS, Limit
+from ..limits import LIMITS, Limit, shown
 from .bearing import (Bearing, ball_stiffness, defect_depth, defect_depth_at, fault_frequencies,
                       get_bearing)
 
@@ -156,10 +156,10 @@ class Operating:
             limit.check(name, getattr(self, name))
         if self.condition not in CONDITIONS:
             raise ValueError(f"condition must be one of {', '.join(CONDITIONS)}, "
-                             f"got {self.condition!r}")
+                             f"got {shown(self.condition)}")
         if self.defect_profile not in DEFECT_PROFILES:
             raise ValueError(f"defect_profile must be one of {', '.join(DEFECT_PROFILES)}, "
-                             f"got {self.defect_profile!r}")
+                             f"got {shown(self.defect_profile)}")
 
 
 OPERATING_LIMITS: dict[str, Limit] = {name: LIMITS[name] for name in (

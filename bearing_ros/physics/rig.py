@@ -29,7 +29,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import load_yaml
-from ..limits import LIMITS
+from ..limits import LIMITS, shown
 from .model import Structure
 
 STRUCTURE_KEYS: tuple[str, ...] = tuple(f.name for f in fields(Structure))
@@ -66,14 +66,14 @@ class Rig:
         """
         unknown = [k for k in data if k not in RIG_KEYS]
         if unknown:
-            raise ValueError(f"unknown key {unknown[0]!r} (a structure file takes "
+            raise ValueError(f"unknown key {shown(str(unknown[0]))} (a structure file takes "
                              f"{', '.join(RIG_KEYS)})")
         for key, value in data.items():
             if key in SWITCHES:
                 if not isinstance(value, bool):
-                    raise ValueError(f"{key} must be true or false, got {value!r}")
-            else:
-                LIMITS[key].check(key, value)
+                    raise ValueError(f"{key} must be true or false")
+            else:  # the value not echoed: a file's text stays out of logs
+                LIMITS[key].check(key, value, echo=False)
         values = {k: v if k in SWITCHES else float(v) for k, v in data.items()}
         gain = values.pop("sensor_gain", 1.0)
         return cls(Structure(**values), gain)
@@ -118,8 +118,9 @@ def load_rig_file(path: str | Path | None) -> Rig:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: a structure file is a mapping of {', '.join(RIG_KEYS)}")
+        raise ValueError(f"{shown(str(path), False)}: a structure file is a mapping of "
+                         f"{', '.join(RIG_KEYS)}")
     try:
         return Rig.from_mapping(data)
     except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        raise ValueError(f"{shown(str(path), False)}: {exc}") from None

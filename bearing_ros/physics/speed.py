@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..limits import LIMITS
+from ..limits import LIMITS, shown
 
 RPM_TO_RAD_S = 2 * math.pi / 60.0
 """rev/min to rad/s."""
@@ -44,9 +44,9 @@ class SpeedProfile:
         if not times or len(times) != len(speeds):
             raise ValueError("a speed profile needs one speed per knot time, and at least one")
         if not all(math.isfinite(t) and t >= 0 for t in times):
-            raise ValueError(f"speed profile times must be finite and >= 0 s, got {times}")
+            raise ValueError(f"speed profile times must be finite and >= 0 s, got {shown(times)}")
         if any(b < a for a, b in zip(times, times[1:])):
-            raise ValueError(f"speed profile times must not decrease, got {times}")
+            raise ValueError(f"speed profile times must not decrease, got {shown(times)}")
         for r in speeds:
             LIMITS["rpm"].check("speed profile rpm", r)
 
@@ -72,9 +72,9 @@ class SpeedProfile:
                 speeds.append(float(r))
             except ValueError:
                 raise ValueError(f"expected T:RPM pairs separated by commas (e.g. "
-                                 f"0:900,4:1800), got {part.strip()!r}") from None
+                                 f"0:900,4:1800), got {shown(part.strip())}") from None
         if any(b <= a for a, b in zip(times, times[1:])):
-            raise ValueError(f"the times must increase, got {', '.join(f'{t:g}' for t in times)}")
+            raise ValueError(f"the times must increase, got {shown(tuple(times))}")
         return cls(tuple(times), tuple(speeds))
 
     def rpm_at(self, t: np.ndarray | float) -> np.ndarray:
