@@ -7,11 +7,15 @@ ament share directory (colcon or ROS install), and under ``sys.prefix/share/bear
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from .io.files import read_regular
+from .limits import shown
 
 PACKAGE = "bearing_ros"
 
@@ -38,20 +42,39 @@ def config_dir() -> Path:
     )
 
 
+MAX_YAML_BYTES = 1 << 20
+"""Largest YAML file read (a bearing, structure or parameters file is a few kB)."""
+
+
 def load_yaml(path: str | Path) -> Any:
-    """Read one YAML file.
+    """Read one YAML file: a regular file of at most :data:`MAX_YAML_BYTES`, UTF-8
+    (:func:`~bearing_ros.io.files.read_regular`: a FIFO, a device or a directory is refused, a
+    file system that hangs costs at most its wait).
 
     Raises:
-        ValueError: naming the file when it cannot be read or is not valid YAML.
+        ValueError: naming the file when it cannot be read or is not valid YAML (where, and
+            what the parser met, without the file's text: a file may hold a password).
     """
-    path = Path(path)
+    name = shown(str(path), False)
     try:
-        with path.open(encoding="utf-8") as stream:
-            return yaml.safe_load(stream)
+        text = read_regular(path, MAX_YAML_BYTES).decode("utf-8")
     except OSError as exc:
-        raise ValueError(f"{path}: cannot read ({exc.strerror})") from exc
+        raise ValueError(f"{name}: cannot read ({exc.strerror})") from exc
+    except UnicodeDecodeError:
+        raise ValueError(f"{name}: cannot read (not UTF-8 text)") from None
+    try:
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: malformed YAML ({str(exc).splitlines()[0]})") from exc
+        raise ValueError(f"{name}: malformed YAML{_yaml_problem(exc)}") from exc
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """`` at line L, column C (what the parser met)``, a quoted text of the file cut out."""
+    mark = getattr(exc, "problem_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    what = getattr(exc, "context", None) or getattr(exc, "problem", None) or ""
+    what = re.sub(r"'(?!<)[^']{4,}'", "'...'", what)  # the file's words stay out of logs
+    return f"{where} ({what})" if what else where
 
 
 def load_config(name: str) -> Any:

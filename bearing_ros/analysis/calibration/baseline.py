@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...io.files import write_replacing
-from ...limits import LIMITS
+from ...io.files import read_regular, write_replacing
+from ...limits import LIMITS, shown
 from .key import code_key
 from .settings import CLEARANCE_INDICATORS, OperatingPoint
 
@@ -126,8 +126,9 @@ class Baseline:
             OSError: for a file that cannot be read; ValueError: for one that is no baseline or
                 holds values no baseline has (naming the file).
         """
+        text = _read_small(path)  # its errors name the file
         try:
-            return cls.from_json(_read_small(path))
+            return cls.from_json(text)
         except ValueError as exc:
             raise ValueError(f"{path}: {exc}") from None
 
@@ -141,7 +142,7 @@ class Baseline:
         try:
             d = json.loads(text)
             if d.get("format") != BASELINE_FORMAT:
-                raise ValueError(f"format {d.get('format')!r}, expected {BASELINE_FORMAT}")
+                raise ValueError(f"format {shown(d.get('format'))}, expected {BASELINE_FORMAT}")
             k = len(CLEARANCE_INDICATORS)
             offset, scatter = np.asarray(d["offset"], float), np.asarray(d["scatter"], float)
             jac, nuisances = np.asarray(d["jac"], float), tuple(str(n) for n in d["nuisances"])
@@ -211,19 +212,18 @@ class Baseline:
 
 
 def _read_small(path: Path) -> str:
-    """The text of a file of at most :data:`MAX_FILE_BYTES`.
+    """The text of a regular file of at most :data:`MAX_FILE_BYTES`
+    (:func:`~bearing_ros.io.files.read_regular`).
 
     Raises:
-        OSError: when it cannot be read; ValueError: when it is larger, or not UTF-8.
+        OSError: when it cannot be read; ValueError (naming the file): when it is larger, not a
+            regular file, or not UTF-8.
     """
-    with path.open("rb") as handle:
-        data = handle.read(MAX_FILE_BYTES + 1)
-    if len(data) > MAX_FILE_BYTES:
-        raise ValueError(f"not a baseline (over {MAX_FILE_BYTES} bytes)")
+    data = read_regular(path, MAX_FILE_BYTES)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise ValueError("not a baseline (not UTF-8 text)") from None
+        raise ValueError(f"{path}: not a baseline (not UTF-8 text)") from None
 
 
 def check_replaceable(path: Path, verb: str) -> None:

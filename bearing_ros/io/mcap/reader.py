@@ -10,6 +10,7 @@ says what was met). :meth:`McapLog.read_topics` uses the summaries when every fi
 
 from __future__ import annotations
 
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,6 +21,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from ..files import open_regular
 from .bag import log_files
 from .chunk import ChunkDamage, chunk_records
 from .definitions import LogError
@@ -86,12 +88,15 @@ class FileScan:
 
 
 def check_magic(path: Path) -> None:
-    """Raises :class:`LogError` unless ``path`` starts like an MCAP file."""
+    """Raises :class:`LogError` unless ``path`` is a regular file (a FIFO would block the
+    reader) that starts like an MCAP file."""
     try:
-        with Path(path).open("rb") as f:
+        with os.fdopen(open_regular(path), "rb") as f:
             magic = f.read(len(MAGIC))
     except OSError as exc:
         raise LogError(f"{path}: cannot read ({exc.strerror})") from exc
+    except ValueError as exc:  # not a regular file
+        raise LogError(str(exc)) from None
     if magic != MAGIC:
         raise LogError(f"{path}: not an MCAP file")
 
