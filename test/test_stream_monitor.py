@@ -239,7 +239,8 @@ def test_an_oversized_chunk_is_refused_in_one_line_and_the_stream_goes_on() -> N
     refused = monitor.chunk(big)
     assert refused.updates == []
     assert monitor.counters["oversized_chunks"] == 1
-    assert refused.notices[-1].startswith("refused chunk seq=10: 25600 samples per axis (1 s), "
+    assert refused.notices[-1].startswith("refused chunk seq=10: 25600 samples per axis (1 s at "
+                                          "25600 Hz), "
                                           "more than max_chunk_s = 0.5 s")
     later = [Chunk(c.first_sample, c.sequence - 9, c.samples) for c in chunks[20:]]
     updates = feed(monitor, later).updates
@@ -397,7 +398,7 @@ def test_a_speed_channel_beside_the_chunks_gets_a_coast_down_judged_over_shaft_a
     assert all(u.report.fault == "inner" for u, t in zip(updates, tracked) if t)
     assert without.count("inner") < 13 - sum(lost)  # at one nominal speed the lines smear
     monitor.speed(0, np.array([np.nan]))
-    assert monitor.counters["malformed_chunks"] == 1
+    assert monitor.counters["malformed_speed_chunks"] == 1
 
 
 def test_a_speed_that_comes_just_after_its_chunk_is_still_used() -> None:

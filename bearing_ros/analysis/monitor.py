@@ -34,11 +34,13 @@ class Reports:
         reports: the report of every hop completed, in order.
         changes: one line per baseline set (for the caller to log as information).
         notices: one line per baseline the model refused (for the caller to log as a warning).
+        baseline_taken: whether the last baseline mark judged was taken (None: none judged).
     """
 
     reports: list[HealthReport] = field(default_factory=list)
     changes: list[str] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
+    baseline_taken: bool | None = None
 
 
 class RollingMonitor:
@@ -163,8 +165,10 @@ class RollingMonitor:
         except ValueError as exc:
             line = f"baseline refused, the one in force kept: {exc}"
             out.notices.append(line)
+            out.baseline_taken = False
         else:
             line = f"baseline set ({source or 'stated'}): {self.baseline.describe()}"
             report = replace(report, baseline=self.baseline)
             out.changes.append(line)
+            out.baseline_taken = True
         return replace(report, reasons=(*report.reasons, line))

@@ -395,7 +395,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                 speed = parse_speed_chunk(*decode_float64_multiarray(message.data))
             except ValueError as exc:  # MalformedChunk too
                 events += core.reject(exc if isinstance(exc, MalformedChunk)
-                                      else MalformedChunk("layout", str(exc)))
+                                      else MalformedChunk("layout", str(exc)), speed=True)
                 continue
             events += core.speed(speed.first_sample, speed.samples[0])
             continue

@@ -21,13 +21,19 @@ STATUS_TASK = "bearing health"
 writes it (with ``use_fqn``: the node's fully qualified name, e.g. ``/pair3/monitor``)."""
 STALE = "STALE"
 
-COUNTERS: tuple[str, ...] = ("chunks", "updates", "dropped_samples", "reordered_chunks",
-                             "duplicate_chunks", "malformed_chunks", "nonfinite_chunks",
-                             "oversized_chunks", "malformed_meta", "stream_starts")
+COUNTERS: tuple[str, ...] = ("chunks", "updates", "dropped_samples", "dropped_chunks",
+                             "reordered_chunks", "duplicate_chunks", "malformed_chunks",
+                             "nonfinite_chunks", "oversized_chunks", "malformed_speed_chunks",
+                             "malformed_meta", "stream_starts")
 """The counters every status carries: chunks received (well-formed), updates published, samples
-that never came, chunks that came late (after a later one), chunks received twice, chunks whose
-layout or values are broken, chunks with NaN/inf, chunks refused as longer than
-``max_chunk_s``, metadata messages that could not be used, stream starts (a source run begun)."""
+that never came and the chunks they were sent in, chunks that came late (after a later one),
+chunks received again, chunks whose layout or values are broken, chunks with NaN/inf, chunks
+refused as longer than ``max_chunk_s``, speed chunks that could not be used, metadata messages
+that could not be used, stream starts (a source run begun). The chunks the source sent add up
+(:mod:`~bearing_ros.analysis.chunk_order`): ``chunks + malformed_chunks + nonfinite_chunks +
+dropped_chunks``."""
+REFUSED_COUNTERS: tuple[str, ...] = ("malformed_chunks", "nonfinite_chunks", "oversized_chunks")
+"""The counters of the vibration chunks refused."""
 
 
 def status_name(node_name: str) -> str:
@@ -130,17 +136,22 @@ class Events:
             baseline refused (the caller logs a warning).
         changes: one line per change asked for and made, a baseline set (the caller logs
             information).
+        baseline_taken: whether the last baseline mark the call judged was taken (None: it
+            judged none): a node puts its ``baseline`` parameter back when it was refused.
     """
 
     updates: list[Update] = field(default_factory=list)
     notices: list[str] = field(default_factory=list)
     changes: list[str] = field(default_factory=list)
+    baseline_taken: bool | None = None
 
     def __iadd__(self, other: Events) -> Events:
         """Append the events of a later call (e.g. to collect those of a whole log)."""
         self.updates += other.updates
         self.notices += other.notices
         self.changes += other.changes
+        if other.baseline_taken is not None:
+            self.baseline_taken = other.baseline_taken
         return self
 
 

@@ -17,7 +17,6 @@ hold.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 from ..defaults import HOP_S, WINDOW_S
@@ -55,14 +54,13 @@ class StreamFacts:
 
     @classmethod
     def from_meta(cls, meta: StreamMeta) -> "StreamFacts":
-        """The facts of stream metadata.
+        """The facts of stream metadata (:meth:`~bearing_ros.io.stream.StreamMeta.checked`).
 
         Raises:
-            ValueError: for a geometry or operating values that do not make a bearing.
+            ValueError: one line, for a field out of its range or of the wrong kind, or a
+                geometry that does not make a bearing.
         """
-        op = meta.operating_point()
-        if not (math.isfinite(meta.noise_rms) and meta.noise_rms >= 0):
-            raise ValueError(f"noise_rms must be a non-negative number, got {meta.noise_rms}")
+        op = meta.checked().operating_point()
         return cls(float(meta.fs_hz), meta.bearing_model(), op.rpm, op.load_n,
                    float(meta.noise_rms), op.defect_width_mm, op.defect_depth_mm, "metadata")
 
@@ -154,6 +152,14 @@ class MetadataRule:
         others = [p for p in self._pending if p.stream_id != self.stream_id]
         self._pending = others
         self.stream_id = others[-1].stream_id if others else None
+
+    def peek(self, first_sample: int) -> StreamFacts | None:
+        """The facts a chunk from ``first_sample`` on is sized by before it is placed: those
+        of the latest metadata received (of any run kept) that holds from there on, None when
+        none waits. A chunk refused by the facts in force can so be taken once metadata that
+        fits it came."""
+        applicable = [p for p in self._pending if p.first_sample <= first_sample]
+        return applicable[-1].facts if applicable else None
 
     def take(self, first_sample: int) -> tuple[StreamFacts, bool] | None:
         """The facts of the latest metadata of the run that holds from ``first_sample`` on and

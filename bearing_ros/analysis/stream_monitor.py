@@ -8,19 +8,20 @@ through the same class, so live and offline give the same updates on the same da
 analysed with the latest metadata of its run that holds from its first sample on; without
 metadata (or with ``use_stream_meta`` off), with the facts given at construction.
 
-**Sample accounting.** Chunks are placed by their first sample. A chunk that leaves a hole is
-held back for one chunk, so a swapped pair is put back in order; a hole that stays is counted in
-``dropped_samples`` (samples that never came; one that comes later is taken off again and
-counted as reordered). A chunk whose samples all came before is a duplicate. Sequence numbers
-only name chunks: a jump in them loses nothing. A chunk at sample 0 with sequence 0 (or any chunk
-going back in time while metadata of a new run waits) starts a new stream.
+**Sample accounting** (:mod:`~bearing_ros.analysis.chunk_order`): chunks are placed by their
+first sample; a swapped pair is put back in order, a hole counted (samples and chunks), a chunk
+received again a duplicate however old, a chunk going back that the next one continues a new
+run; the counters add up to the chunks sent.
 
 **The window's life cycle.** The window starts afresh at a stream start, a restart of the source
 (``continuous: false``), a change of the facts, a hole, and after a refused chunk; no window is
 judged until a full window of contiguous samples has arrived after it. Windows start on a grid
 of hops counted from the run's sample 0, so receivers that joined at different chunks (the live
-monitor, a recorder) judge the same windows. A chunk longer than ``max_chunk_s`` is refused
-(counted, one line), so no chunk costs more than that much analysis.
+monitor, a recorder) judge the same windows. A chunk longer than ``max_chunk_s`` (at the sample
+rate of the metadata that holds for it) is refused (counted, one line), so no chunk costs more
+than that much analysis. Metadata is checked field by field before it is taken
+(:meth:`~bearing_ros.io.stream.StreamMeta.checked`); unusable metadata is counted, noted once and
+changes nothing.
 
 **The speed channel** (:mod:`~bearing_ros.analysis.speed_channel`): a chunk is analysed with the
 shaft speed sent beside it, when it came; a chunk may wait for its speed until the next chunk.
@@ -29,10 +30,11 @@ shaft speed sent beside it, when it came; a chunk may wait for its speed until t
 when the last windows agree, or the clearance's interval is sure of it.
 
 **The status** (:meth:`StreamMonitor.status`): the last update's level while updates keep
-coming; STALE with the reason when none came when due: no data (no chunk for a chunk's length
-plus a hop), machine stopped (rpm 0), constant samples (a dead sensor: no window is judged across
-them), the analysis busy (calibrating a new operating point), a window still filling after a
-restart, or a stream the analysis cannot take.
+coming and the last chunk was not refused; STALE with the reason otherwise: no data (no chunk for
+a chunk's length plus a hop), chunks refused (the last one received oversized or malformed, until
+one is taken), machine stopped (rpm 0), constant samples (a dead sensor: no window is judged
+across them), the analysis busy (calibrating a new operating point), a window still filling after
+a restart, or a stream the analysis cannot take.
 
 **Events are returned** (:class:`~bearing_ros.analysis.status.Events`). Every call that takes
 input (:meth:`StreamMonitor.meta`, :meth:`~StreamMonitor.reject`, :meth:`~StreamMonitor.chunk`,
@@ -48,18 +50,18 @@ it says what came of it.
 from __future__ import annotations
 
 import time
-from collections import deque
 from typing import Callable
 
 import numpy as np
 
 from ..io.stream import Chunk, MalformedChunk, StreamMeta
 from .calibration import Baseline, Calibrator
+from .chunk_order import ChunkOrder, Placed
 from .estimator import HealthReport, baseline_clearance, check_baseline_clearance
 from .health import HealthFilter
 from .monitor import RollingMonitor
 from .speed_channel import SpeedChannel
-from .status import COUNTERS, STALE, Events, Status, Update, summary
+from .status import COUNTERS, REFUSED_COUNTERS, STALE, Events, Status, Update, summary
 from .stream_facts import MetadataRule, MonitorSettings, StreamFacts
 
 
@@ -94,11 +96,11 @@ class StreamMonitor:
         self._rule = MetadataRule()
         self._facts: StreamFacts | None = None
         self._monitor: RollingMonitor | None = None
-        self._next: int | None = None       # stream index of the next new sample
-        self._held: tuple[Chunk, int] | None = None
-        self._holes: deque[list[int]] = deque(maxlen=64)  # [start, end) never received (yet)
+        self._notices: list[str] = []  # of the chunk order, until the call returns them
+        self._order = ChunkOrder(self.counters, self._counted, self._rule.other_run_waits)
         # the state status() reads (single references, written here only)
         self._problem: tuple[str, str] | None = None  # (kind, reason) why windows are not judged
+        self._refusing: str | None = None  # why the last chunk received was refused
         self._window_start = 0
         self._reset_reason = "the start of the stream"
         self._constant_since: int | None = None
@@ -195,7 +197,7 @@ class StreamMonitor:
         try:
             self._speeds.add(first_sample, speed_rpm)
         except ValueError as exc:
-            self._count("malformed_chunks", "malformed:speed", str(exc), out)
+            self._count("malformed_speed_chunks", "malformed:speed", str(exc), out)
             return out
         if self._waiting is not None and self._waiting[0].first_sample == first_sample:
             self._busy_since = self._clock()
@@ -210,20 +212,28 @@ class StreamMonitor:
         come)."""
         waiting, self._waiting = self._waiting, None
         if waiting is not None:
-            self._place(*waiting, out)
+            self._analyse(self._order.place(*waiting), out)
 
-    def reject(self, error: MalformedChunk) -> Events:
+    def reject(self, error: MalformedChunk, speed: bool = False) -> Events:
         """Count a message that did not parse as a chunk (:func:`~bearing_ros.io.stream.
-        parse_chunk`'s error)."""
+        parse_chunk`'s error; ``speed``: :func:`~bearing_ros.io.stream.parse_speed_chunk`'s,
+        counted apart and no refused chunk)."""
         out = Events()
-        counter = "nonfinite_chunks" if error.kind == "nonfinite" else "malformed_chunks"
         seq = "unknown" if error.sequence is None else error.sequence
-        self._count(counter, f"malformed:{error.kind}",
-                    f"skipping malformed chunk seq={seq} ({error.kind}: {error})", out)
+        line = f"skipping malformed {'speed ' if speed else ''}chunk seq={seq} ({error.kind}: " \
+               f"{error})"
+        if speed:
+            self._count("malformed_speed_chunks", "malformed:speed", line, out)
+            return out
+        self._order.rejected(error.sequence)
+        self._count("nonfinite_chunks" if error.kind == "nonfinite" else "malformed_chunks",
+                    f"malformed:{error.kind}", line, out)
+        self._refusing = line
         return out
 
     def arrived(self) -> None:
-        """A chunk arrived (call on receipt, before queueing: the status's data clock)."""
+        """A vibration message arrived (call on receipt, before parsing and queueing, for every
+        one: the status's data clock)."""
         self._arrived_s = self._clock()
 
     def chunk(self, chunk: Chunk, stamp_ns: int = 0) -> Events:
@@ -236,10 +246,11 @@ class StreamMonitor:
         try:
             if not self._refused(chunk, out):
                 self._release(out)  # one that waited for its speed goes on without it
-                if self._speeds.awaited(chunk.first_sample, stream_start=self._next is None):
+                if self._speeds.awaited(chunk.first_sample,
+                                        stream_start=self._order.next is None):
                     self._waiting = (chunk, stamp_ns)  # its speed may come just after it
                 else:
-                    self._place(chunk, stamp_ns, out)
+                    self._analyse(self._order.place(chunk, stamp_ns), out)
         finally:
             self._busy_since = None
         return out
@@ -253,107 +264,46 @@ class StreamMonitor:
 
     def _flush(self, out: Events) -> None:
         self._release(out)
-        held, self._held = self._held, None
-        if held is not None:
-            self._accept(*held, out, hole=held[0].first_sample - self._next)
+        self._analyse(self._order.flush(), out)
 
-    # --- placing chunks ---------------------------------------------------------------------------
-
-    def _place(self, c: Chunk, stamp_ns: int, out: Events) -> None:
-        expected = self._next
-        if expected is None or (c.first_sample < expected and self._starts_a_run(c)):
-            self._flush(out)
-            self._start_stream()
-            self._accept(c, stamp_ns, out, new_stream=True)
-        elif c.first_sample == expected:
-            self._accept(c, stamp_ns, out)
-            if self._held is not None:  # c came after the held one, its successor
-                later, later_stamp = self._held
-                self._count("reordered_chunks", "reordered",
-                            f"chunk seq={c.sequence} arrived after seq={later.sequence}; put "
-                            "back in order", out)
-                if later.first_sample <= self._next:
-                    self._held = None
-                    self._place(later, later_stamp, out)
-        elif c.first_sample < expected:
-            self._late(c, out)
-        elif self._held is None:
-            self._held = (c, stamp_ns)
-        elif self._held[0].first_sample == c.first_sample:
-            self._late(c, out)
-        else:  # a second chunk past the hole: the hole is real
-            first, second = sorted([self._held, (c, stamp_ns)], key=lambda h: h[0].first_sample)
-            self._held = None
-            self._accept(*first, out, hole=first[0].first_sample - expected)
-            self._place(*second, out)
-
-    def _starts_a_run(self, c: Chunk) -> bool:
-        """Whether a chunk going back in time starts a new run of the source (rather than
-        being late): back at sample 0 with sequence 0, metadata of another run waiting, or more
-        than a window back without filling a hole."""
-        if (c.sequence == 0 and c.first_sample == 0) or self._rule.other_run_waits():
-            return True
-        facts = self.facts
-        horizon = int(self.settings.window_s * facts.fs_hz) if facts else 0
-        end = c.first_sample + c.n
-        return end <= self._next - horizon and not any(
-            min(end, b) > max(c.first_sample, a) for a, b in self._holes)
+    # --- refusing chunks -------------------------------------------------------------------------
 
     def _refused(self, c: Chunk, out: Events) -> bool:
-        """Refuse a chunk longer than ``max_chunk_s`` (at the sample rate in force) before it
-        costs anything; the stream runs on past it when it was the next one."""
-        facts = self.facts
+        """Refuse a chunk longer than ``max_chunk_s`` (at the sample rate of the metadata that
+        holds for it, else of the facts in force) before it costs anything; the stream runs on
+        past it when it was the next one."""
+        facts = self._rule.peek(c.first_sample) or self.facts
         if facts is None or c.n <= self.settings.max_chunk_s * facts.fs_hz:
             return False
-        self._count("oversized_chunks", "oversized",
-                    f"refused chunk seq={c.sequence}: {c.n} samples per axis "
-                    f"({c.n / facts.fs_hz:.3g} s), more than max_chunk_s = "
-                    f"{self.settings.max_chunk_s:g} s", out)
-        if c.first_sample == self._next:
-            self._next += c.n
-            self._restart_window(f"the refused chunk seq={c.sequence}", self._next)
+        line = (f"refused chunk seq={c.sequence}: {c.n} samples per axis "
+                f"({c.n / facts.fs_hz:.3g} s at {facts.fs_hz:g} Hz), more than max_chunk_s = "
+                f"{self.settings.max_chunk_s:g} s")
+        self._count("oversized_chunks", "oversized", line, out)
+        self._refusing = line
+        was_next = c.first_sample == self._order.next
+        placed = self._order.refused(c)
+        if was_next:
+            self._restart_window(f"the refused chunk seq={c.sequence}", self._order.next)
+        self._analyse(placed, out)
         return True
 
-    def _late(self, c: Chunk, out: Events) -> None:
-        """A chunk whose samples lie before the next expected one: late, or a duplicate."""
-        start, end = c.first_sample, c.first_sample + c.n
-        recovered = 0
-        for hole in list(self._holes):
-            a, b = hole
-            overlap = min(end, b) - max(start, a)
-            if overlap > 0:
-                recovered += overlap
-                self._holes.remove(hole)
-                self._holes.extend(h for h in ([a, start], [end, b]) if h[1] > h[0])
-        if recovered:
-            self.counters["dropped_samples"] -= recovered
-            self._count("reordered_chunks", "reordered",
-                        f"chunk seq={c.sequence} came after its successors (too late for the "
-                        "window); its samples are not counted as dropped", out)
-        else:
-            self._count("duplicate_chunks", "duplicate",
-                        f"chunk seq={c.sequence} (first sample {c.first_sample}) received "
-                        "again; skipped", out)
-
-    def _start_stream(self) -> None:
-        self.counters["stream_starts"] += 1
-        self._rule.new_run()
-        self._next = None
-        self._holes.clear()
-
     # --- analysing chunks in order ----------------------------------------------------------------
+
+    def _analyse(self, placed: list[Placed], out: Events) -> None:
+        out.notices += self._notices  # the chunk order's, from placing them
+        self._notices.clear()
+        for p in placed:
+            if p.new_stream:
+                self.counters["stream_starts"] += 1
+                self._rule.new_run()
+            self._accept(p.chunk, p.stamp_ns, out, p.hole, p.new_stream)
 
     def _accept(self, c: Chunk, stamp_ns: int, out: Events, hole: int = 0,
                 new_stream: bool = False) -> None:
         # the facts by the metadata rule, and whether the source ran on
         facts, continuous = self._rule.take(c.first_sample) or (self.facts, True)
-        self._next = c.first_sample + c.n
-        if hole:
-            self.counters["dropped_samples"] += hole
-            self._holes.append([c.first_sample - hole, c.first_sample])
-            self._count(None, "dropped",
-                        f"{hole} samples missing before chunk seq={c.sequence} (first sample "
-                        f"{c.first_sample}); counted in dropped_samples", out)
+        self._refusing = None  # a chunk taken: the refusals, if any, are over
+        end = c.first_sample + c.n
         if facts is None:
             self._problem = ("metadata", "waiting for stream metadata (sample rate, bearing, "
                                          "speed)")
@@ -378,8 +328,7 @@ class StreamMonitor:
         if c.n > 1 and x.min() == x.max():  # a dead sensor: no window is judged across it
             if self._constant_since is None:
                 self._constant_since = c.first_sample
-            self._restart_window(f"constant samples from sample {self._constant_since}",
-                                 self._next)
+            self._restart_window(f"constant samples from sample {self._constant_since}", end)
             self._problem = ("constant", f"the signal is constant from sample "
                                          f"{self._constant_since} on (dead sensor?)")
             return
@@ -391,6 +340,8 @@ class StreamMonitor:
                                     shaft_hz=None if speed is None else speed[skip:])
         out.notices += pushed.notices
         out.changes += pushed.changes
+        if pushed.baseline_taken is not None:
+            out.baseline_taken = pushed.baseline_taken
         for report in pushed.reports:
             self._problem = None
             out.updates.append(self._judge(report, c, stamp_ns, facts))
@@ -447,11 +398,18 @@ class StreamMonitor:
 
     def _count(self, counter: str | None, kind: str, line: str, out: Events) -> None:
         """Count one trouble of a kind; the first of its kind is a notice."""
+        self._counted(counter, kind, line)
+        out.notices += self._notices
+        self._notices.clear()
+
+    def _counted(self, counter: str | None, kind: str, line: str) -> None:
+        """:meth:`_count` without the call's events at hand (the chunk order's): the notice
+        waits in ``_notices`` for the call to return it."""
         if counter is not None:
             self.counters[counter] += 1
         if kind not in self._noted:
             self._noted.add(kind)
-            out.notices.append(line + "; further ones are only counted")
+            self._notices.append(line + "; further ones are only counted")
 
     # --- the status -------------------------------------------------------------------------------
 
@@ -463,7 +421,7 @@ class StreamMonitor:
         counters = {k: str(v) for k, v in self.counters.items()}
         due = max(2 * hop, self._chunk_s + hop)
         silent = arrived is None or now - arrived > self._chunk_s + hop
-        if last is not None and not silent and now - last_s <= due:
+        if last is not None and not silent and self._refusing is None and now - last_s <= due:
             values = dict(last.values())
             values.update(counters)
             return Status(last.level, last.message, values, (last.level, ""), last)
@@ -480,6 +438,10 @@ class StreamMonitor:
             return "waiting", "waiting for vibration data"
         if silent:
             return "silent", f"no vibration data for {now - arrived:.1f} s"
+        refusing = self._refusing
+        if refusing is not None:
+            refused = sum(self.counters[k] for k in REFUSED_COUNTERS)
+            return "refused", f"refusing the chunks ({refused} so far): {refusing}"
         busy = self._busy_since
         if busy is not None and now - busy > self.settings.hop_s:
             return "busy", (f"analysing: busy for {now - busy:.1f} s (a new operating point is "
@@ -488,8 +450,9 @@ class StreamMonitor:
         if problem is not None:
             return problem
         facts, start = self._facts, self._window_start
-        if facts is not None and self._next is not None:
-            have = max(0, self._next - start) / facts.fs_hz
+        next_sample = self._order.next
+        if facts is not None and next_sample is not None:
+            have = max(0, next_sample - start) / facts.fs_hz
             if have < self.settings.window_s:
                 return "filling", (f"filling the window after {self._reset_reason}: "
                                    f"{have:.2f} of {self.settings.window_s:g} s")

@@ -45,6 +45,8 @@ from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
+from ..limits import STREAM_META_LIMITS, shown
+
 if TYPE_CHECKING:  # the physics loads when a metadata's bearing or operating point is asked for
     from ..physics.bearing import Bearing
     from ..physics.model import Operating
@@ -60,6 +62,8 @@ VIBRATION_QOS_DEPTH = 50
 """Keep-last depth of the vibration topic: 5 s of 0.1 s chunks queued before a slow reader drops."""
 
 META_FORMAT = "bearing_ros/vibration_meta/1"
+MAX_META_CHARS = 65536
+"""Longest stream metadata text taken (the simulator's is about 1 kB)."""
 CHANNELS = ("x", "y")
 CHANNEL_DESCRIPTIONS = ("X_r'': sensor acceleration, horizontal",
                         "Y_r'': sensor acceleration, vertical (load direction -y)")
@@ -225,15 +229,20 @@ class StreamMeta:
 
     @classmethod
     def from_json(cls, text: str) -> "StreamMeta":
-        """Parse and check the metadata JSON.
+        """Parse and check the metadata JSON (:meth:`checked`).
 
         Raises:
-            ValueError: when it is not JSON of this format or lacks a positive finite fs_hz.
+            ValueError: one line, when it is not JSON of this format or a field is not
+                allowed (naming the field).
         """
+        if len(text) > MAX_META_CHARS:
+            raise ValueError(f"stream metadata of {len(text)} characters, more than "
+                             f"{MAX_META_CHARS}")
         try:
             data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"stream metadata is not JSON ({exc.msg})") from exc
+        except (json.JSONDecodeError, ValueError) as exc:  # ValueError: a 5000-digit number
+            raise ValueError(f"stream metadata is not JSON "
+                             f"({getattr(exc, 'msg', 'a number too long')})") from exc
         if not isinstance(data, dict) or data.get("format") != META_FORMAT:
             raise ValueError(f"stream metadata is not of format {META_FORMAT!r}")
         known = set(cls.__dataclass_fields__)
@@ -242,13 +251,46 @@ class StreamMeta:
             meta = cls(**fields)
         except TypeError as exc:
             raise ValueError(f"stream metadata incomplete ({exc})") from exc
-        fs = meta.fs_hz
-        if not (isinstance(fs, (int, float)) and math.isfinite(fs) and fs > 0):
-            raise ValueError(f"stream metadata has no valid fs_hz ({fs!r})")
-        if meta.channels != CHANNELS or meta.units != UNITS:
-            raise ValueError(f"stream channels {meta.channels} in {meta.units!r} are not "
-                             f"{CHANNELS} in {UNITS!r}")
-        return meta
+        return meta.checked()
+
+    def checked(self) -> "StreamMeta":
+        """The metadata itself when every field is one a receiver can take: the numbers in
+        :data:`~bearing_ros.limits.STREAM_META_LIMITS` (a sample rate typed in kHz, 25.6, is
+        refused here, not taken and every chunk then refused), the operating point an
+        :class:`~bearing_ros.physics.model.Operating`, the speed profile a
+        :class:`~bearing_ros.physics.speed.SpeedProfile`, the texts texts, the channels and
+        units this format's. The bearing geometry is checked where it is built
+        (:meth:`bearing_model`).
+
+        Raises:
+            ValueError: one line naming the field (its value cut by
+                :func:`~bearing_ros.limits.shown`).
+        """
+        from ..physics.speed import SpeedProfile
+
+        for name, limit in STREAM_META_LIMITS.items():
+            limit.check(name, getattr(self, name))
+        for name in ("stream_id", "source", "rpm_profile", "units"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"{name} must be text, got {shown(getattr(self, name))}")
+        if not isinstance(self.continuous, bool):
+            raise ValueError(f"continuous must be true or false, got {shown(self.continuous)}")
+        for name in ("bearing", "operating"):
+            if not isinstance(getattr(self, name), dict):
+                raise ValueError(f"{name} must be a mapping, got {shown(getattr(self, name))}")
+        if self.channels != CHANNELS or self.units != UNITS:
+            raise ValueError(f"stream channels {shown(self.channels)} in {shown(self.units)} "
+                             f"are not {CHANNELS} in {UNITS!r}")
+        try:
+            self.operating_point()
+        except (TypeError, ValueError) as exc:  # TypeError: a field of the wrong kind
+            raise ValueError(f"operating: {exc}") from None
+        if self.rpm_profile:
+            try:
+                SpeedProfile.parse(self.rpm_profile)
+            except ValueError as exc:
+                raise ValueError(f"rpm_profile: {exc}") from None
+        return self
 
     def bearing_model(self) -> Bearing:
         """The :class:`Bearing` the metadata describes: the catalogue's own object when the
