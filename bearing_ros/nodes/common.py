@@ -18,7 +18,8 @@ from typing import Any, Callable, Sequence
 
 from ..config import load_yaml
 from ..errors import EXIT_ERROR, expected, one_line
-from ..limits import LIMITS, Limit
+from ..io.stream import VIBRATION_QOS_DEPTH
+from ..limits import LIMITS, Limit, shown
 from ..physics.bearing import Bearing, bearing_file_entries, get_bearing, load_bearing_file
 from ..physics.model import Operating, make_model
 
@@ -28,6 +29,20 @@ def reliable_qos(depth: int) -> Any:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def stream_qos() -> Any:
+    """The vibration stream's publishers: reliable, transient local, keep-last
+    :data:`~bearing_ros.io.stream.VIBRATION_QOS_DEPTH`. A subscriber asking for transient local
+    (a recorder: rosbag2's rule takes it when every publisher offers it) gets the chunks sent
+    before it matched, up to that depth: a recording started just before or after the source
+    holds the stream from sample 0, and a restarted source's first chunks, sent before the
+    recorder's subscription matched the new publisher, are not lost. Volatile subscribers (the
+    monitor) get only what comes after they matched."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(depth=VIBRATION_QOS_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def latched_qos() -> Any:
@@ -150,9 +165,9 @@ class ParamSpec:
         if isinstance(value, float) and not math.isfinite(value):
             return f"{self.name} must be finite, got {value}"
         if self.low is not None and number and not self.low <= value <= self.high:
-            return f"{self.name} must lie in [{self.low:g}, {self.high:g}], got {value}"
+            return f"{self.name} must lie in [{self.low:g}, {self.high:g}], got {shown(value)}"
         if self.choices and value not in self.choices:
-            return f"{self.name} must be one of {', '.join(self.choices)}, got {value!r}"
+            return f"{self.name} must be one of {', '.join(self.choices)}, got {shown(value)}"
         return None
 
     def help_line(self) -> str:
@@ -225,12 +240,19 @@ def declare(node: Any, specs: Sequence[ParamSpec]) -> dict[str, Any]:
     Raises:
         ValueError: naming the first parameter whose start value is not allowed.
     """
+    from rclpy.parameter import Parameter
+
     by_name = {s.name: s for s in specs}
     overrides = node._parameter_overrides  # rclpy keeps -p and --params-file values here
     for name, param in list(overrides.items()):
         if name in by_name:
             overrides[name] = _as_declared(by_name[name], param)
-            reason = by_name[name].check(overrides[name].value)  # the table's words, not rclpy's
+            value, kind = overrides[name].value, overrides[name].type_
+            wanted = Parameter.Type.from_parameter_value(by_name[name].default)
+            if kind != wanted:  # rclpy's refusal would echo the whole value
+                raise ValueError(f"{name} must be of type {wanted.name.lower()}, got "
+                                 f"{shown(value)} of type {kind.name.lower()}")
+            reason = by_name[name].check(value)  # the table's words, not rclpy's
             if reason:
                 raise ValueError(reason)
     node.add_pre_set_parameters_callback(

@@ -41,7 +41,9 @@ rig the monitor assumes (:mod:`bearing_ros.physics.rig`; no stream states it). S
 as the rig's baseline at that clearance (:mod:`bearing_ros.analysis.estimator`): later windows of
 the same condition are estimated relative to it; the status's ``baseline`` value says which one
 is in force, the log whether the model took or refused it; ``baseline_file`` keeps it across
-restarts. A slow update
+restarts. A value refused at once (not a clearance, a class the bearing lacks) leaves the
+parameter as it was; one the model refuses at the window it marks puts the parameter back to the
+value in force (logged): a refused value is never what ``param get`` shows. A slow update
 (calibrating a new operating point) delays results but loses no chunk; a message the core
 cannot take is counted and logged once per kind; nothing stops the node. Under Fast DDS (the
 default RMW) the process loads ``config/fastdds_monitor.xml`` unless the user configures Fast
@@ -75,7 +77,7 @@ from ..analysis.stream_monitor import StreamMonitor
 from ..cache import MEMORY_ONLY
 from ..io.stream import (CHANNELS, META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH,
                          VIBRATION_TOPIC, MalformedChunk, parse_chunk, parse_speed_chunk)
-from ..limits import LIMITS
+from ..limits import LIMITS, shown
 from ..physics.model import Operating
 from ..physics.rig import load_rig_file
 from .common import (BEARING_FILE_SPEC, BEARING_SPEC, HEALTH_LEVEL_TOPIC, HEALTH_SCALARS,
@@ -163,6 +165,11 @@ class MonitorNode(Node, StoppableNode):
         self._sent_key: tuple[str, str] | None = None
         self._published: Update | None = None  # the last update the worker published
         self._sent_at = -np.inf
+        # the baseline parameter: the value in force and the one marked (worker), and a refused
+        # one to put back (worker -> executor: a single reference)
+        self._baseline_in_force = self._baseline_marked = ""
+        self._put_back: tuple[str, str] | None = None  # (refused, in force)
+        self._putting_back = False
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos(50))
         self._indicator_pub = self.create_publisher(Float64MultiArray, "health/indicators",
                                                     reliable_qos(10))
@@ -237,36 +244,55 @@ class MonitorNode(Node, StoppableNode):
     def _accept(self, params: list[Any]) -> None:
         """A new ``baseline``: the worker marks the next window (in order with the chunks)."""
         for param in params:
-            if param.name == "baseline":
+            if param.name == "baseline" and not self._putting_back:
                 self._queue.put(("baseline", param.value))
+
+    def _put_baseline_back(self) -> None:
+        """The model refused the baseline marked: the parameter goes back to the value in force
+        (unless it was set again since)."""
+        put_back, self._put_back = self._put_back, None
+        if put_back is None or self.get_parameter("baseline").value != put_back[0]:
+            return
+        from rclpy.parameter import Parameter
+
+        self._putting_back = True
+        try:
+            result = self.set_parameters([Parameter("baseline", value=put_back[1])])[0]
+        finally:
+            self._putting_back = False
+        if result.successful:
+            self.get_logger().warning(f"baseline parameter put back to {shown(put_back[1])}: "
+                                      f"{shown(put_back[0])} was refused")
 
     # --- executor thread: parse and queue -------------------------------------------------------
 
     def _on_meta(self, msg: String) -> None:
         self._queue.put(("meta", msg.data))
 
-    def _parsed(self, msg: Float64MultiArray, parse: Callable[..., Any]) -> Any:
+    def _parsed(self, msg: Float64MultiArray, parse: Callable[..., Any],
+                speed: bool = False) -> Any:
         """``parse`` (a chunk or speed parser of io.stream) of the message, or None when it is
         malformed (the refusal queued for the core to count)."""
         try:
             return parse([(d.label, d.size, d.stride) for d in msg.layout.dim],
                          msg.layout.data_offset, msg.data)
         except MalformedChunk as exc:
-            self._queue.put(("reject", exc))
+            self._queue.put(("reject", exc, speed))
             return None
 
     def _on_chunk(self, msg: Float64MultiArray, info: dict[str, Any]) -> None:
+        self._core.arrived()  # every message: a stream of refused chunks is not silent
         chunk = self._parsed(msg, parse_chunk)
         if chunk is not None:
-            self._core.arrived()
             self._queue.put(("chunk", chunk, info["source_timestamp"]))
 
     def _on_speed(self, msg: Float64MultiArray) -> None:
-        speed = self._parsed(msg, parse_speed_chunk)
+        speed = self._parsed(msg, parse_speed_chunk, speed=True)
         if speed is not None:
             self._queue.put(("speed", speed.first_sample, speed.samples[0]))
 
     def _heartbeat(self) -> None:
+        self._put_baseline_back()
         status = self._core.status()
         if status.update is not None and status.update is not self._published:
             return  # the worker publishes it next (with its latency): no repeat before that
@@ -287,11 +313,20 @@ class MonitorNode(Node, StoppableNode):
         handler = {"meta": self._core.meta, "reject": self._core.reject,
                    "chunk": self._core.chunk, "speed": self._core.speed,
                    "baseline": self._core.set_baseline}[kind]
+        if kind == "baseline":
+            self._baseline_marked = args[0]
         try:  # a baseline asked for gives no events: the call that judges its window does
             events = handler(*args) or Events()
         except Exception as exc:  # a bug must not stop the monitor: say so, go on
-            self.get_logger().error(f"{kind} message not analysed: {type(exc).__name__}: {exc}")
-            return
+            self.get_logger().error(f"{kind} message not analysed: {type(exc).__name__}: "
+                                    f"{shown(str(exc), False)}")
+            events = Events(baseline_taken=False if kind == "baseline" else None)
+        if kind == "baseline" and not args[0] and events.baseline_taken is None:
+            self._baseline_in_force = ""  # dropped
+        if events.baseline_taken:
+            self._baseline_in_force = self._baseline_marked
+        elif events.baseline_taken is False:  # the parameter goes back (executor thread)
+            self._put_back = (self._baseline_marked, self._baseline_in_force)
         for line in events.notices:
             self.get_logger().warning(line)
         for line in events.changes:

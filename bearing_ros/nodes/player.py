@@ -6,7 +6,9 @@ Message ``k`` goes out ``(log_time_k - log_time_0) / rate`` after playback start
 bytes are published as recorded. Each topic is offered with the QoS its publishers offered when
 it was recorded (keep-last with at least :data:`MIN_DEPTH`), so the latched stream metadata is
 latched again. With a start offset, the last message before the offset on every latched topic
-is published first: a monitor listening to the replay gets the stream metadata in force there.
+(transient local, depth 1: a state, as the stream metadata; not the vibration, offered transient
+local with a history for late recorders) is published first: a monitor listening to the replay
+gets the stream metadata in force there.
 ``loop`` starts over at the end (the stream's sample index jumps back; a monitor resets on it).
 By default every recorded topic but ``/diagnostics`` is replayed: a replayed monitor status
 would mix with a live monitor's (``exclude_topics``; a topic listed in ``topics`` is replayed).
@@ -98,8 +100,8 @@ class PlayerNode(Node, StoppableNode):
             if message.log_time_ns >= first + self._offset_ns:
                 self._start_ns = message.log_time_ns
                 break
-            topic = self._log.topics[message.topic]
-            if topic.offered_qos and topic.offered_qos[0].durability == "transient_local":
+            offers = self._log.topics[message.topic].offered_qos
+            if offers and offers[0].durability == "transient_local" and offers[0].depth == 1:
                 self._latched_at_start[message.topic] = message.data
         if self._start_ns is None:
             raise ValueError(f"{self._log.path}: no messages "

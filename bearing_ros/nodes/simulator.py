@@ -1,8 +1,10 @@
 """``simulator``: streams the 6-DOF model's sensor acceleration in real time.
 
-Publishes ``vibration`` (chunks, layout in :mod:`bearing_ros.io.stream`; reliable, keep-last
-:data:`~bearing_ros.io.stream.VIBRATION_QOS_DEPTH`), ``vibration/speed`` (the shaft speed of
-every sample, rev/min, just before each chunk), ``vibration/meta`` (latched JSON metadata,
+Publishes ``vibration`` (chunks, layout in :mod:`bearing_ros.io.stream`; reliable, transient
+local, keep-last :data:`~bearing_ros.io.stream.VIBRATION_QOS_DEPTH`: a recorder that matches
+late still gets the first chunks, :func:`~.common.stream_qos`), ``vibration/speed`` (the shaft
+speed of every sample, rev/min, just before each chunk; the same QoS), ``vibration/meta`` (latched
+JSON metadata,
 re-sent at every change), its own status on ``/diagnostics`` once a second, and its clearance
 setting as ``std_msgs/Float64`` on ``~/clearance_um`` (``/simulator/clearance_um``) with both,
 for plots.
@@ -34,7 +36,18 @@ from the integrator).
 Start-up: the integrator runs :data:`SETTLE_S` from static equilibrium before sample 0, and again
 after every restart, so the start-up transient never goes on the wire.
 A value out of range, of the wrong type, NaN or not physical is refused with the reason and the
-stream goes on unchanged.
+stream goes on unchanged: a refused parameter keeps its old value. ``bearing_file`` and
+``structure_file`` are read when set, in the parameter callback through
+:func:`bearing_ros.config.load_yaml` (a regular file of at most 1 MiB, read in a thread of its own
+and waited for at most 2 s: a FIFO, a device or a directory is refused at once, a file system that
+hangs costs the callback 2 s, never the node); a file that cannot be read, or does not make a
+bearing or a rig, refuses the parameter with a reason naming the file and the key, never the
+file's values.
+
+Stopping (SIGINT, SIGTERM): the stream ends after the chunk in progress; the publishers wait up to
+:data:`ACK_WAIT_S` for their subscribers to acknowledge what was sent (a reader behind the stream
+then still gets the last chunks, so the hole before them is counted, not missed), and the last
+line of the log says how many chunks and samples went out.
 """
 
 from __future__ import annotations
@@ -51,13 +64,14 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from ..analysis.calibration import CalibrationSettings
 from ..defaults import CHUNK_S
-from ..io.stream import (META_TOPIC, SPEED_TOPIC, VIBRATION_QOS_DEPTH, VIBRATION_TOPIC, StreamMeta,
-                         layout_dims, speed_layout_dims)
+from ..io.stream import (META_TOPIC, SPEED_TOPIC, VIBRATION_TOPIC, StreamMeta, layout_dims,
+                         speed_layout_dims)
 from ..physics.bearing import Bearing
 from ..physics.integrator import StreamingSimulator
 from ..physics.model import (CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS, OPERATING_LIMITS,
@@ -65,7 +79,7 @@ from ..physics.model import (CONDITIONS, DEFECT_PROFILES, OPERATING_DESCRIPTIONS
 from ..physics.rig import Rig, load_rig_file, noise_generator, sensor_output
 from .common import (BEARING_FILE_SPEC, BEARING_SPEC, SET_CLEARANCE_TOPIC, STRUCTURE_FILE_SPEC,
                      ParamSpec, StoppableNode, bearing_of, check_changes, declare, latched_qos,
-                     multiarray_layout, operating_spec, reliable_qos, run)
+                     multiarray_layout, operating_spec, reliable_qos, run, stream_qos)
 from .stream_specs import FS_SPEC, NOISE_SPEC, SIMULATOR_DEFAULTS
 
 _OPERATING = Operating()
@@ -75,6 +89,8 @@ RAMP_DEFAULT_S = float(inspect.signature(StreamingSimulator.set_operating)
 """The integrator's own default ramp (0: a new speed at once)."""
 """Defaults that belong to the node alone (everything else comes from the cores)."""
 STATUS_PERIOD_S = 1.0
+ACK_WAIT_S = 2.0
+"""Longest wait at the stop for the subscribers to acknowledge the chunks sent, s."""
 GROWTH_META_MM = 0.01
 """A growing spall's metadata is re-sent whenever its width has grown by this much, mm."""
 SETTLE_S = CalibrationSettings.settle_s
@@ -204,10 +220,8 @@ class SimulatorNode(Node, StoppableNode):
         self._chunks = 0
         self._lag_s = 0.0
         self._max_lag_s = 0.0
-        self._pub = self.create_publisher(Float64MultiArray, VIBRATION_TOPIC,
-                                          reliable_qos(VIBRATION_QOS_DEPTH))
-        self._speed_pub = self.create_publisher(Float64MultiArray, SPEED_TOPIC,
-                                                reliable_qos(VIBRATION_QOS_DEPTH))
+        self._pub = self.create_publisher(Float64MultiArray, VIBRATION_TOPIC, stream_qos())
+        self._speed_pub = self.create_publisher(Float64MultiArray, SPEED_TOPIC, stream_qos())
         self._meta_pub = self.create_publisher(String, META_TOPIC, latched_qos())
         self._clearance_pub = self.create_publisher(Float64, SET_CLEARANCE_TOPIC, latched_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos(10))
@@ -380,6 +394,9 @@ class SimulatorNode(Node, StoppableNode):
     def shutdown(self, executor: Any) -> None:
         self._stop.set()
         self._thread.join()
+        for pub in (self._speed_pub, self._pub):
+            pub.wait_for_all_acked(Duration(seconds=ACK_WAIT_S))
+        self.get_logger().info(f"stopped after {self._chunks} chunks, {self._emitted} samples")
 
 
 def main(args: list[str] | None = None) -> int:
