@@ -55,10 +55,17 @@ def cache_kernels() -> None:
     Raises:
         RuntimeError: when a child process fails (its stderr in the message).
     """
-    children = [subprocess.Popen([sys.executable, "-c", "from bearing_ros.physics.warm import "
-                                  f"exercise; exercise({part!r})"], stdout=subprocess.DEVNULL,
-                                 stderr=subprocess.PIPE, text=True) for part in PARTS]
+    children = kernel_processes()
     errors = [child.communicate()[1] for child in children]
     for child, err in zip(children, errors):
         if child.returncode != 0:
             raise RuntimeError(f"compiling the kernels failed: {err.strip()[-2000:]}")
+
+
+def kernel_processes() -> list[subprocess.Popen]:
+    """Child processes that run :func:`exercise`, one per part of :data:`PARTS` (their stderr
+    piped, as text): the kernels compiled into numba's on-disk cache, or found there."""
+    return [subprocess.Popen([sys.executable, "-c", "from bearing_ros.physics.warm import "
+                              f"exercise; exercise({part!r})"], stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            for part in PARTS]
