@@ -7,9 +7,10 @@ in them loses nothing) and count the chunks of a hole.
 
 - **In order** (the next expected sample): analysed.
 - **Past a hole**: held back for one chunk, so that a swapped pair is put back in order; a hole
-  that stays is counted: its samples in ``dropped_samples``, its chunks in ``dropped_chunks`` (the
-  sequence numbers skipped across it, less those of chunks that came but were refused or
-  malformed: they are counted there).
+  that stays is counted: its samples in ``dropped_samples`` (those of a malformed chunk too: its
+  layout cannot say them; not those of a well-formed chunk refused in it, say as oversized: they
+  came), its chunks in ``dropped_chunks`` (the sequence numbers skipped across it, less those of
+  chunks that came but were refused or malformed: they are counted there).
 - **Going back** (before the next expected sample): a chunk that fills a hole is late
   (``reordered_chunks``; its samples and its chunk are taken off the dropped). Any other is held
   back for one chunk: if the next chunk continues it, the source runs again from there (a new
@@ -78,6 +79,7 @@ class ChunkOrder:
         self._back: tuple[Chunk, int] | None = None  # went back, for one chunk
         self._holes: deque[list[int]] = deque(maxlen=64)  # [start, end) never received (yet)
         self._unplaced: deque[int] = deque(maxlen=256)  # sequences received, refused/malformed
+        self._refused: deque[tuple[int, int]] = deque(maxlen=64)  # [start, end) refused past a hole
 
     def place(self, c: Chunk, stamp_ns: int) -> list[Placed]:
         """One chunk in; the chunks to analyse now, in order."""
@@ -98,6 +100,8 @@ class ChunkOrder:
         on); the chunks to analyse now."""
         self._unplaced.append(c.sequence)
         out: list[Placed] = []
+        if self.next is not None and c.first_sample > self.next:  # its samples came: no hole
+            self._refused.append((c.first_sample, c.first_sample + c.n))
         if self.next is not None and c.first_sample == self.next:
             self.next, self._last_sequence = c.first_sample + c.n, c.sequence
             if self._held is not None and self._held[0].first_sample <= self.next:
@@ -198,20 +202,35 @@ class ChunkOrder:
     def _new_run(self) -> None:
         self.next = self._last_sequence = None
         self._holes.clear()
+        self._refused.clear()
 
     def _take(self, c: Chunk, stamp_ns: int, out: list[Placed], hole: int = 0,
               new_stream: bool = False) -> None:
-        if hole:
+        missing = hole - self._came_refused(c.first_sample - hole, c.first_sample)
+        if missing:
             chunks = self._skipped(c.sequence)
-            self._counters["dropped_samples"] += hole
+            self._counters["dropped_samples"] += missing
             self._counters["dropped_chunks"] += chunks
             self._holes.append([c.first_sample - hole, c.first_sample])
             self._count(None, "dropped",
-                        f"{hole} samples missing before chunk seq={c.sequence} (first sample "
+                        f"{missing} samples missing before chunk seq={c.sequence} (first sample "
                         f"{c.first_sample}); counted in dropped_samples ({chunks} chunks in "
                         "dropped_chunks)")
+        elif hole:  # only refused chunks in it: none dropped
+            self._skipped(c.sequence)
         self.next, self._last_sequence = c.first_sample + c.n, c.sequence
         out.append(Placed(c, stamp_ns, hole, new_stream))
+
+    def _came_refused(self, start: int, end: int) -> int:
+        """The samples of ``[start, end)`` that came in chunks refused past a hole (taken off
+        the refused spans)."""
+        came = 0
+        for span in list(self._refused):
+            overlap = min(end, span[1]) - max(start, span[0])
+            if overlap > 0:
+                came += overlap
+                self._refused.remove(span)
+        return came
 
     def _skipped(self, sequence: int) -> int:
         """The chunks of a hole before the chunk ``sequence``: the sequence numbers skipped
