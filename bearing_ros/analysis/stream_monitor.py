@@ -282,6 +282,7 @@ class StreamMonitor:
                 f"{self.settings.max_chunk_s:g} s")
         self._count("oversized_chunks", "oversized", line, out)
         self._refusing = line
+        self._chunk_s = c.n / facts.fs_hz  # it came: the next one is due after it
         was_next = c.first_sample == self._order.next
         placed = self._order.refused(c)
         if was_next:
@@ -421,14 +422,15 @@ class StreamMonitor:
         hop = self.settings.hop_s
         last, last_s, arrived = self._last, self._last_s, self._arrived_s
         counters = {k: str(v) for k, v in self.counters.items()}
-        due = max(2 * hop, self._chunk_s + hop)
-        silent = arrived is None or now - arrived > self._chunk_s + hop
+        chunk_s = self._chunk_s or hop  # a hop while no chunk's length is known
+        due = max(2 * hop, chunk_s + hop)
+        silent = arrived is None or now - arrived > chunk_s + hop
         if last is not None and not silent and self._refusing is None and now - last_s <= due:
             values = dict(last.values())
             values.update(counters)
             return Status(last.level, last.message, values, (last.level, ""), last)
         # an overdue update with no chunk for one and a half chunks: the data stopped
-        silent = silent or now - arrived > 1.5 * self._chunk_s
+        silent = silent or now - arrived > 1.5 * chunk_s
         kind, reason = self._stale_reason(now, arrived, silent)
         values = {"stale_reason": kind, **counters}
         if last is not None:

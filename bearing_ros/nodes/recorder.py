@@ -11,9 +11,11 @@ said, nothing touched) a link, any other file, or a folder holding anything else
 Each topic is subscribed once a publisher of it is discovered (polled every
 ``discovery_period_s``), with rosbag2's rule for the requested QoS: reliable if every publisher
 offers reliable, transient local if every publisher offers it (so latched stream metadata is
-recorded even when it was published before the recorder started). Messages arrive serialized
-(raw subscriptions) and are written as they are, with the receive time as log time and the
-publisher's source timestamp as publish time, in chunks of at most ``chunk_size_kib`` and
+recorded even when it was published before the recorder started, and the vibration stream, kept
+by its publisher, from sample 0). Messages arrive serialized (raw subscriptions) and are written
+as they are, in the order received, with the receive time as log time (never before the last
+one's: a history handed late keeps its place) and the publisher's source timestamp as publish
+time, in chunks of at most ``chunk_size_kib`` and
 ``chunk_duration_s`` (a timer closes a chunk that has become that old), optionally compressed
 (:mod:`bearing_ros.io.mcap.writer`). A SIGKILL loses at most the chunk being filled.
 
@@ -104,6 +106,7 @@ class RecorderNode(Node, StoppableNode):
         self._recording: dict[str, Any] = {}
         self._warned: set[str] = set()
         self._last_message = time.monotonic()
+        self._log_ns = 0  # the last log time written, ns
         self._failure: WriteFailure | None = None
         self._discovery = self.create_timer(values["discovery_period_s"], self._discover)
         self._flusher = self.create_timer(max(0.01, policy.max_s / 10), self._flush)
@@ -148,8 +151,12 @@ class RecorderNode(Node, StoppableNode):
 
     def _on_message(self, topic: str, data: bytes, info: dict[str, Any]) -> None:
         self._last_message = time.monotonic()
+        # the log time: the reception stamp, never before the last message's (a reliable reader
+        # hands a sample it held back for a repair, e.g. a transient-local history, after the
+        # later ones with their older stamps: readers that order by log time keep this order)
+        self._log_ns = max(self._log_ns, info["received_timestamp"])
         try:
-            self._writer.write(topic, data, info["received_timestamp"], info["source_timestamp"],
+            self._writer.write(topic, data, self._log_ns, info["source_timestamp"],
                                info.get("publication_sequence_number") or 0)
         except WriteFailure as failure:
             self._fail(failure)
