@@ -185,7 +185,14 @@ def test_the_monitor_refuses_bad_metadata_and_is_stale_while_it_refuses_chunks(t
         assert values()["stale_reason"] == "refused", values()
         assert last.message.startswith("refusing the chunks ("), last.message
         assert "samples per axis (1.2 s at 25600 Hz), more than max_chunk_s = 1 s" in last.message
+        # a baseline no model takes, and a long one, refused at once: the old value kept
+        for value, words in (("1e308", "each must lie in"), ("CN" * 5000, "(10000 characters)")):
+            result = probe.set_parameter("/monitor", "baseline", Parameter.Type.STRING, value)
+            assert not result.successful and words in result.reason, result.reason[:300]
+            assert len(result.reason) < 300, result.reason[:300]
+            assert probe.get_parameter("/monitor", "baseline") == ""
         log = monitor.output()
+        assert "CN" * 100 not in log
         assert log.count("fs_hz must lie in [1000, 1000000] Hz, got 25.6") == 1, log
         assert log.count("refused chunk seq=") == 1, log  # once, then counted
         assert f"{fifo}: a FIFO, not a regular file" in log, log
