@@ -14,10 +14,12 @@ import time
 import pytest
 
 from bearing_ros.commands.demo import (BACKLOG_LATENCY_S, BACKLOG_PATIENCE_S, WAITING_EVERY_S,
-                                       Backlog, WaitingLines)
+                                       Backlog, WaitingLines, _summary)
+from bearing_ros.io.mcap import McapLogWriter, QosProfile, iter_vibration
 
 from rosproc import use_domain
 from test_cli_errors import default_sigint
+from test_mcap_io import DIAG, diag_message
 
 TRACEBACK = "Traceback (most recent call last)"
 HEALTH_LINE = re.compile(r"\s*\d+\.\d\s+\S+\s+\S+\s+\[.*\]\s+.*(OK|WARN|ERROR)\s+\S+$")
@@ -76,21 +78,42 @@ def test_ctrl_c_stops_the_nodes_and_prints_the_summary(tmp_path) -> None:
         lines.append(line.rstrip("\n"))
         if HEALTH_LINE.match(line) or time.monotonic() > deadline:
             break
-    assert HEALTH_LINE.match(lines[-1]), "\n".join(lines)
+    healthy = bool(lines) and HEALTH_LINE.match(lines[-1])
     os.killpg(demo.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
     out, err = demo.communicate(timeout=60)
     out = "\n".join(lines) + "\n" + out
-    assert demo.returncode == 130, out + err
-    assert TRACEBACK not in out + err, out + err
-    assert err.strip().splitlines()[-1] == "bearing-ros demo: interrupted", err
+    both = f"--- the demo's stdout:\n{out}\n--- its stderr:\n{err}"  # every message has both
+    assert healthy, both
+    assert demo.returncode == 130, both
+    assert TRACEBACK not in out + err, both
+    assert err.strip().splitlines()[-1] == "bearing-ros demo: interrupted", both
     assert re.search(rf"^demo: log {re.escape(str(log))}: \d+ vibration chunks \(\S+ s, 0 gaps\)"
-                     r", \d+ health updates$", out, re.M), out
-    assert f"demo: plot it:    bearing-ros log plot {log} -o {log.with_suffix('.png')}" in out
+                     r", \d+ health updates$", out, re.M), both
+    assert f"demo: plot it:    bearing-ros log plot {log} -o {log.with_suffix('.png')}" in out, \
+        both
     with pytest.raises(ProcessLookupError):  # no node of the demo is left running
         os.killpg(demo.pid, 0)
     from rosbags.rosbag2 import Reader
 
-    assert "exited with status" not in err, err  # every node stopped cleanly
+    assert "exited with status" not in err, both  # every node stopped cleanly
     with Reader(log) as reader:  # closed properly: an independent reader takes it
-        assert {c.topic for c in reader.connections} >= {"/vibration", "/vibration/meta"}
-        assert reader.message_count > 0
+        topics = {c.topic for c in reader.connections}
+        assert topics >= {"/vibration", "/vibration/meta"}, f"topics {topics}\n{both}"
+        assert reader.message_count > 0, both
+    # the recorder had the stream from sample 0 (transient local), however late it matched
+    chunks = list(iter_vibration(log))
+    assert (chunks[0].chunk.sequence, chunks[0].chunk.first_sample) == (0, 0), both
+
+
+def test_a_log_without_vibration_gives_no_happy_summary(tmp_path, capsys) -> None:
+    path = tmp_path / "demo.mcap"
+    with McapLogWriter(path) as writer:
+        writer.add_topic("/diagnostics", DIAG, [QosProfile()])
+        writer.write("/diagnostics", diag_message(), 1_700_000_000_000_000_000)
+    _summary(path, 3, True, None)
+    captured = capsys.readouterr()
+    assert captured.out == ""  # no counts, no replay or plot hints
+    assert captured.err == (f"demo: the recorder's log {path} holds no vibration chunk: the "
+                            "recorder never got the stream (see its lines above)\n")
+    with pytest.raises(ValueError, match="holds no vibration chunk"):
+        _summary(path, 3, False, None)

@@ -417,6 +417,13 @@ def _summary(output: Path, updates: int, interrupted: bool, kept: Path | None) -
             return
         raise ValueError(f"the recorder left no log at {output}")
     chunks = list(iter_vibration(output))
+    if not chunks:  # no summary that looks like a run: say what is wrong
+        message = (f"the recorder's log {output} holds no vibration chunk: the recorder never "
+                   "got the stream (see its lines above)")
+        if interrupted:
+            print(f"demo: {message}", file=sys.stderr)
+            return
+        raise ValueError(message)
     gaps = sum(b.chunk.sequence != a.chunk.sequence + 1 for a, b in zip(chunks, chunks[1:]))
     fs = next((c.fs_hz for c in chunks if c.fs_hz), None)  # the first may precede the meta
     seconds = sum(c.chunk.n for c in chunks) / fs if fs else 0.0
