@@ -32,7 +32,7 @@ from bearing_ros.analysis.status import status_name
 from bearing_ros.io import mcap as mcap_io
 from bearing_ros.io import stream
 from bearing_ros.io.stream import StreamMeta, parse_chunk
-from bearing_ros.nodes.common import latched_qos, multiarray_layout, reliable_qos
+from bearing_ros.nodes.common import latched_qos, multiarray_layout, reliable_qos, stream_qos
 
 from rosproc import NodeProcess, NodeSet, Probe, run_cli, separate_domain, use_domain
 
@@ -256,7 +256,9 @@ def test_health_as_numeric_topics(live: Live) -> None:
 def test_malformed_chunks_are_counted_and_skipped(live: Live) -> None:
     probe = live.probe
     live.health(1, 180, "a first health update")
-    bad = probe.node.create_publisher(Float64MultiArray, "/vibration", reliable_qos(10))
+    # the stream's QoS: a recorder that asked for transient local (every publisher offered it
+    # when it subscribed) matches no volatile publisher
+    bad = probe.node.create_publisher(Float64MultiArray, "/vibration", stream_qos())
     subscribers = 1 + live.recorders_running()  # the monitor and the recorders still running
     probe.spin_until(lambda: bad.get_subscription_count() >= subscribers, 20,
                      "monitor and recorders")

@@ -155,7 +155,10 @@ def wait_failure(stream, recorder: NodeProcess) -> dict[str, str]:
 def test_full_disk_stops_with_exact_counts(stream, small_disk, ros_nodes) -> None:
     folder = small_disk / "full"
     stream["statuses"].clear()
-    recorder = ros_nodes.start("recorder", "-p", f"output:={folder}", expect_exit=1)
+    # chunks of 128 KiB: the stream's history (5 s, 2 MB, handed at once to a recorder that
+    # joins late) would fill one MCAP chunk of the default 1 MiB larger than the whole disk
+    recorder = ros_nodes.start("recorder", "-p", f"output:={folder}", "-p", "chunk_size_kib:=128",
+                               expect_exit=1)
     values = wait_failure(stream, recorder)
     counts, _ = metadata_counts(folder)
     # readable up to the failure, as it says (rosbags names only topics with messages: the

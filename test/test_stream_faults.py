@@ -119,6 +119,21 @@ def test_good_metadata_recovers_at_once() -> None:
     assert monitor.status().level != "STALE"
 
 
+def test_a_backlog_caught_up_after_the_data_stopped_does_not_hide_the_silence() -> None:
+    """The node's receipt clock (arrived()) keeps the data clock: the worker taking queued
+    chunks after the source died (a calibration made it fall behind) is not data arriving."""
+    chunks = outer_chunks()
+    monitor, clock = core()
+    feed(monitor, chunks[:15], clock)
+    for _ in chunks[15:30]:  # received, queued; the source is then killed
+        monitor.arrived()
+    clock.t += 1.0
+    for c in chunks[15:30]:  # the worker catches up
+        clock.t += 0.01
+        monitor.chunk(c)
+    assert monitor.status().key == ("STALE", "silent")
+
+
 # --- sample accounting -------------------------------------------------------------------------
 
 def test_a_replayed_old_chunk_is_a_duplicate_not_a_loss_and_the_window_goes_on() -> None:

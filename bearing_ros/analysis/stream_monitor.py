@@ -108,6 +108,7 @@ class StreamMonitor:
         self._constant_since: int | None = None
         self._busy_since: float | None = None
         self._arrived_s: float | None = None
+        self._receipts = False  # whether arrived() keeps the data clock (a node does)
         self._chunk_s = 0.0
         self._last: Update | None = None
         self._last_s: float | None = None
@@ -235,15 +236,18 @@ class StreamMonitor:
 
     def arrived(self) -> None:
         """A vibration message arrived (call on receipt, before parsing and queueing, for every
-        one: the status's data clock)."""
+        one: the status's data clock; once called, only these calls keep it, so that a worker
+        catching up a backlog does not hide that the data stopped)."""
         self._arrived_s = self._clock()
+        self._receipts = True
 
     def chunk(self, chunk: Chunk, stamp_ns: int = 0) -> Events:
         """Take one well-formed chunk; its events (the updates of every window it completes, in
         order)."""
         out = Events()
         self._busy_since = now = self._clock()
-        self._arrived_s = now if self._arrived_s is None else max(self._arrived_s, now)
+        if not self._receipts:  # no receipt clock (a log analysed): the data clock is this call's
+            self._arrived_s = now if self._arrived_s is None else max(self._arrived_s, now)
         self.counters["chunks"] += 1
         try:
             if not self._refused(chunk, out):

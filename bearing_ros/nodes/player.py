@@ -6,9 +6,9 @@ Message ``k`` goes out ``(log_time_k - log_time_0) / rate`` after playback start
 bytes are published as recorded. Each topic is offered with the QoS its publishers offered when
 it was recorded (keep-last with at least :data:`MIN_DEPTH`), so the latched stream metadata is
 latched again. With a start offset, the last message before the offset on every latched topic
-(transient local, depth 1: a state, as the stream metadata; not the vibration, offered transient
-local with a history for late recorders) is published first: a monitor listening to the replay
-gets the stream metadata in force there.
+(transient local: a state, as the stream metadata; not the vibration and speed streams, offered
+transient local with a history for late recorders) is published first: a monitor listening to
+the replay gets the stream metadata in force there.
 ``loop`` starts over at the end (the stream's sample index jumps back; a monitor resets on it).
 By default every recorded topic but ``/diagnostics`` is replayed: a replayed monitor status
 would mix with a live monitor's (``exclude_topics``; a topic listed in ``topics`` is replayed).
@@ -28,6 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..io.mcap import LogTopic, McapLog
+from ..io.stream import SPEED_TOPIC, VIBRATION_TOPIC
 from .common import ParamSpec, StoppableNode, declare, message_class, run
 
 MIN_DEPTH = 50
@@ -54,6 +55,15 @@ def offered_qos(topic: LogTopic) -> QoSProfile:
         history=HistoryPolicy.KEEP_LAST, depth=max(MIN_DEPTH, offer.depth if offer else 0),
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def _is_state(topic: LogTopic) -> bool:
+    """Whether a recorded topic is a state (latched: its last message holds, as the stream
+    metadata's) rather than a stream kept for late subscribers (the vibration and its speed,
+    under any namespace). The recorded depth cannot tell: discovery does not carry it."""
+    offers = topic.offered_qos
+    stream = any(topic.topic.endswith(f"/{name}") for name in (VIBRATION_TOPIC, SPEED_TOPIC))
+    return bool(offers) and offers[0].durability == "transient_local" and not stream
 
 
 class PlayerNode(Node, StoppableNode):
@@ -100,8 +110,7 @@ class PlayerNode(Node, StoppableNode):
             if message.log_time_ns >= first + self._offset_ns:
                 self._start_ns = message.log_time_ns
                 break
-            offers = self._log.topics[message.topic].offered_qos
-            if offers and offers[0].durability == "transient_local" and offers[0].depth == 1:
+            if _is_state(self._log.topics[message.topic]):
                 self._latched_at_start[message.topic] = message.data
         if self._start_ns is None:
             raise ValueError(f"{self._log.path}: no messages "
