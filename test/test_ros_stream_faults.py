@@ -1,8 +1,8 @@
-"""Issue 25's stream faults over real DDS on loopback: recorders started before and after the
-simulator hold the stream from sample 0; file parameters that are a FIFO, or hold a secret, are
-refused at once naming the file and key, never the values, the old value kept; a long value is
-refused cut; the monitor refuses metadata out of its limits and a stream of refused chunks is
-STALE with the reason.
+"""Issue 25's stream faults over real DDS on loopback: recorders started before the simulator
+and after its first chunks hold the stream from sample 0; file parameters that are a FIFO, or
+hold a secret, are refused at once naming the file and key, never the values, the old value
+kept; a long value is refused cut, at start and when set; the monitor refuses metadata out of
+its limits and a stream of refused chunks is STALE with the reason.
 
 One simulator and two recorders serve the module (:func:`rig`); the monitor test runs in a
 domain of its own, fed by the probe.
@@ -73,9 +73,9 @@ def rig(tmp_path_factory):
                              "topics:=[vibration, vibration/speed]")
         probe.wait_for_nodes("/before")
         simulator = nodes.start("simulator", "-p", "seed:=3")
-        # the second recorder starts when the stream is 1.5 s old (the first chunks are gone
-        # for a volatile subscriber)
-        probe.spin_until(lambda: len(seen) >= 15, 120, "15 chunks of the simulator")
+        # the second recorder starts once chunks went out (gone for a volatile subscriber; the
+        # history holds 5 s, and a recorder takes 2 to 4 s to start under load)
+        probe.spin_until(lambda: len(seen) >= 3, 120, "3 chunks of the simulator")
         after = nodes.start("recorder", "-r", "__node:=after", "-p",
                             f"output:={tmp / 'after.mcap'}", "-p", "topics:=[vibration]")
         probe.wait_for_nodes("/simulator", "/after")
@@ -197,3 +197,16 @@ def test_the_monitor_refuses_bad_metadata_and_is_stale_while_it_refuses_chunks(t
         assert log.count("refused chunk seq=") == 1, log  # once, then counted
         assert f"{fifo}: a FIFO, not a regular file" in log, log
         assert monitor.proc.poll() is None
+
+
+def test_start_values_of_the_wrong_type_or_too_long_are_refused_cut(rig, ros_nodes) -> None:
+    """``-p`` values the node refuses at start: one line, exit 2, the value cut."""
+    for param, words in ((f"condition:={'x' * 5000}", "... (5000 characters)"),
+                         ("clearance_um:=wide", "clearance_um must be of type double, got "
+                                                "'wide' of type string")):
+        node = ros_nodes.start("simulator", "-r", "__node:=refused", "-p", param, expect_exit=2)
+        node.proc.wait(timeout=60)
+        assert node.stop() == 2
+        output = node.output()
+        assert words in output and "x" * 100 not in output, output[:500]
+        assert len(output) < 2000, output[:500]

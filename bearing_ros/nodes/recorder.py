@@ -50,6 +50,9 @@ DRAIN_QUIET_S = 0.3
 DRAIN_MAX_S = 3.0
 LINGER_S = 0.5
 """After a failure, how long the node stays up for its ERROR status to be delivered, s."""
+MATCH_WAIT_S = 3.0
+"""After a failure that came before any subscriber of ``/diagnostics`` had matched (a full disk
+at the first chunk: the stream's history comes at once), how long to wait for one, s."""
 MB = 1_000_000
 STATUS_TASK = "recording"
 """The ERROR status is named as diagnostic_updater names a task: ``<node>: recording``."""
@@ -108,6 +111,8 @@ class RecorderNode(Node, StoppableNode):
         self._last_message = time.monotonic()
         self._log_ns = 0  # the last log time written, ns
         self._failure: WriteFailure | None = None
+        self._failure_status: DiagnosticArray | None = None  # the ERROR status, once failed
+        self._failure_sent = False  # whether a subscriber had matched when it was published
         self._discovery = self.create_timer(values["discovery_period_s"], self._discover)
         self._flusher = self.create_timer(max(0.01, policy.max_s / 10), self._flush)
         self.get_logger().info(f"recording {', '.join(self._wanted)} to {output.resolve()}"
@@ -186,18 +191,27 @@ class RecorderNode(Node, StoppableNode):
                     KeyValue(key="messages_written", value=str(failure.written)),
                     KeyValue(key="messages_lost", value=str(failure.lost)),
                     KeyValue(key="summary_written", value=str(failure.summary).lower())])
-        diag = DiagnosticArray(status=[status])
-        diag.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(diag)
+        self._failure_status = DiagnosticArray(status=[status])
+        self._failure_status.header.stamp = self.get_clock().now().to_msg()
+        self._failure_sent = self._diag_pub.get_subscription_count() > 0
+        self._diag_pub.publish(self._failure_status)
         self.finished.set()
 
     def shutdown(self, executor: Any) -> None:
         """Drain what DDS still holds, then close the output with its summary (after a failure:
-        stay up briefly for the ERROR status to go out)."""
+        stay up briefly for the ERROR status to go out, sent again once a subscriber matched
+        when none had)."""
         self._discovery.cancel()
         self._flusher.cancel()
         start = time.monotonic()
         if self._failure is not None:
+            if not self._failure_sent:  # nobody had matched: wait for a listener, send again
+                while (self._diag_pub.get_subscription_count() == 0
+                       and time.monotonic() - start < MATCH_WAIT_S):
+                    executor.spin_once(timeout_sec=0.05)
+                if self._diag_pub.get_subscription_count() > 0:
+                    self._diag_pub.publish(self._failure_status)
+                start = time.monotonic()
             while time.monotonic() - start < LINGER_S:
                 executor.spin_once(timeout_sec=0.05)
             return
