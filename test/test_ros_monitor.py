@@ -117,13 +117,16 @@ class Restart:
 
 @pytest.fixture(scope="module")
 def restart(rig) -> Restart:
-    """A simulator started, SIGKILLed after the monitor's first update, started again; made
+    """A simulator started, SIGKILLed once the monitor keeps up (after a slow calibration it
+    works through a backlog first, its updates then no sign of live data), started again; made
     once. The second simulator streams on for the tests that follow."""
     probe, procs, nodes = rig["probe"], rig["procs"], rig["nodes"]
     start = time.monotonic()
     procs["simulator"] = nodes.start("simulator", *SIMULATOR)
     # the first judgement waits for the calibration of this operating point
-    first_status(rig, start, 300, "a first update", lambda s: s[1] != DiagnosticStatus.STALE)
+    first_status(rig, start, 400, "an update within 1 s of its data",
+                 lambda s: s[1] != DiagnosticStatus.STALE
+                 and float(s[3].get("latency_ms", "inf")) < 1000)
     probe.spin_for(3.0)  # updates of the first run, for the replay to compare
     procs["simulator"].stop(signal.SIGKILL)
     killed = time.monotonic()

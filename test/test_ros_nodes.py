@@ -255,7 +255,8 @@ def test_health_as_numeric_topics(live: Live) -> None:
 
 def test_malformed_chunks_are_counted_and_skipped(live: Live) -> None:
     probe = live.probe
-    live.health(1, 180, "a first health update")
+    # once the monitor keeps up (after a slow calibration it works through a backlog first)
+    live.health(1, 300, "the monitor to keep up", lambda v: float(v["latency_ms"]) < 1000)
     # the stream's QoS: a recorder that asked for transient local (every publisher offered it
     # when it subscribed) matches no volatile publisher
     bad = probe.node.create_publisher(Float64MultiArray, "/vibration", stream_qos())
