@@ -55,7 +55,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import load_yaml
-from ..limits import LIMITS
+from ..limits import LIMITS, shown
 from .model import Structure
 
 STRUCTURE_KEYS: tuple[str, ...] = tuple(f.name for f in fields(Structure))
@@ -251,15 +251,15 @@ class Rig:
         """
         unknown = [k for k in data if k not in RIG_KEYS and k not in SECTION_KEYS]
         if unknown:
-            raise ValueError(f"unknown key {str(unknown[0])!r} (a structure file takes "
+            raise ValueError(f"unknown key {shown(str(unknown[0]))} (a structure file takes "
                              f"{', '.join(RIG_KEYS)} and the sections "
                              f"{', '.join(SECTION_KEYS)})")
         for key, value in data.items():
             if key in SWITCHES:
                 if not isinstance(value, bool):
                     raise ValueError(f"{key} must be true or false")
-            elif key in RIG_KEYS:
-                LIMITS[key].check(key, value)
+            elif key in RIG_KEYS:  # the value not echoed: a file's text stays out of logs
+                LIMITS[key].check(key, value, echo=False)
         values = {k: v if k in SWITCHES else float(v) for k, v in data.items() if k in RIG_KEYS}
         gain = values.pop("sensor_gain", 1.0)
         return cls(Structure(**values), gain, _realism(data), _fitted_on(data.get("fitted_on")),
@@ -392,9 +392,9 @@ def load_rig_file(path: str | Path | None) -> Rig:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: a structure file is a mapping of {', '.join(RIG_KEYS)} and "
-                         "its sections")
+        raise ValueError(f"{shown(str(path), False)}: a structure file is a mapping of "
+                         f"{', '.join(RIG_KEYS)} and its sections")
     try:
         return Rig.from_mapping(data)
     except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        raise ValueError(f"{shown(str(path), False)}: {exc}") from None
