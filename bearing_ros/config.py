@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from .io.files import read_regular
-from .limits import shown
+from .limits import shown_path
 
 PACKAGE = "bearing_ros"
 
@@ -55,7 +55,7 @@ def load_yaml(path: str | Path) -> Any:
         ValueError: naming the file when it cannot be read or is not valid YAML (where, and
             what the parser met, without the file's text: a file may hold a password).
     """
-    name = shown(str(path), False)
+    name = shown_path(path)
     try:
         text = read_regular(path, MAX_YAML_BYTES).decode("utf-8")
     except OSError as exc:

@@ -88,26 +88,34 @@ class Limit:
 
 SHOWN_CHARS = 80
 """How much of a value a refusal echoes (:func:`shown`)."""
+PATH_SHOWN_CHARS = 4096
+"""How much of a file's name a message shows (:func:`shown_path`): Linux's ``PATH_MAX``, so a
+name the system can open is shown whole."""
 
 
-def shown(value: Any, quote: bool = True) -> str:
+def shown(value: Any, quote: bool = True, chars: int = SHOWN_CHARS) -> str:
     """A value as a refusal echoes it: its ``repr`` (a text without quotes when not
-    ``quote``: a path), or for a longer one its first :data:`SHOWN_CHARS` characters and its
-    length (``'xxxx...'... (10000000 characters)``), so that a 10 MB value makes no 10 MB log
-    line."""
+    ``quote``), or for a longer one its first ``chars`` characters and its length
+    (``'xxxx...'... (10000000 characters)``), so that a 10 MB value makes no 10 MB log line."""
     if isinstance(value, str):
-        head = value[:SHOWN_CHARS]
+        head = value[:chars]
         text = repr(head) if quote else head
-        return text if len(value) <= SHOWN_CHARS else f"{text}... ({len(value)} characters)"
+        return text if len(value) <= chars else f"{text}... ({len(value)} characters)"
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         text = repr(value)
     elif isinstance(value, numbers.Integral):  # a 5000-digit integer has no repr
         text = str(int(value)) if int(value).bit_length() <= 256 else _number(value)
     else:
         text = repr(float(value))
-    if len(text) <= SHOWN_CHARS:
+    if len(text) <= chars:
         return text
-    return f"{text[:SHOWN_CHARS]}... ({len(text)} characters)"
+    return f"{text[:chars]}... ({len(text)} characters)"
+
+
+def shown_path(path: Any) -> str:
+    """A file's name as a message shows it: whole, unquoted, up to :data:`PATH_SHOWN_CHARS`
+    (a longer text is no name of a file, and is cut as :func:`shown` cuts)."""
+    return shown(str(path), False, PATH_SHOWN_CHARS)
 
 
 def _number(value: float) -> str:

@@ -227,7 +227,12 @@ def test_a_fifo_is_refused_at_once_naming_the_file(tmp_path) -> None:
 
 def test_a_file_that_hangs_costs_the_wait_not_the_caller(tmp_path, monkeypatch) -> None:
     release = threading.Event()
-    monkeypatch.setattr("bearing_ros.io.files.open_regular", lambda path: release.wait(10))
+
+    def hanging_open(path) -> int:
+        release.wait(10)
+        raise OSError("released")  # no descriptor: returning wait()'s True made fd 1 (stdout)
+
+    monkeypatch.setattr("bearing_ros.io.files.open_regular", hanging_open)
     started = time.monotonic()
     with pytest.raises(ValueError, match="not read within 0.3 s"):
         read_regular(tmp_path / "x.yaml", 100, wait_s=0.3)

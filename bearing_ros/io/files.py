@@ -23,7 +23,7 @@ import threading
 from pathlib import Path
 from typing import IO, Iterator
 
-from ..limits import shown
+from ..limits import shown_path
 
 NEW_FILE_FLAGS = os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC
 """How a new file is opened: created here, never an existing file or a link's target."""
@@ -90,7 +90,7 @@ def _not_regular(path: str | Path, mode: int) -> ValueError | None:
     if stat.S_ISREG(mode):
         return None
     kind = next((name for test, name in _KINDS if test(mode)), "not a file")
-    return ValueError(f"{shown(str(path), False)}: {kind}, not a regular file")
+    return ValueError(f"{shown_path(path)}: {kind}, not a regular file")
 
 
 def open_regular(path: str | Path) -> int:
@@ -140,7 +140,7 @@ def read_regular(path: str | Path, max_bytes: int, wait_s: float = READ_WAIT_S) 
             done.set()
 
     threading.Thread(target=read, name="file reader", daemon=True).start()
-    name = shown(str(path), False)
+    name = shown_path(path)
     if not done.wait(wait_s):
         raise ValueError(f"{name}: not read within {wait_s:g} s (a file system that hangs?)")
     result = outcome[0]

@@ -22,7 +22,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import load_config, load_yaml
-from ..limits import shown
+from ..limits import shown, shown_path
 
 STEEL_DENSITY_KG_M3 = 7850.0
 DEFAULT_GROOVE_RATIO = 0.52
@@ -251,17 +251,17 @@ def load_bearing_file(path: str | Path, name: str | None = None) -> Bearing:
     """
     entries = bearing_file_entries(path)
     if name is None and len(entries) > 1:
-        raise BearingError(f"{shown(str(path), False)}: holds {len(entries)} bearings "
+        raise BearingError(f"{shown_path(path)}: holds {len(entries)} bearings "
                            f"({shown(', '.join(entries), False)}); "
                            "name the one to use (--bearing NAME, or the bearing parameter)")
     if name is not None and name not in entries:
-        raise BearingError(f"{shown(str(path), False)}: no bearing {shown(name)}; it holds "
+        raise BearingError(f"{shown_path(path)}: no bearing {shown(name)}; it holds "
                            f"{shown(', '.join(entries), False)}")
     key = next(iter(entries)) if name is None else name
     try:
         return bearing_from_mapping(key, entries[key])
     except BearingError as exc:
-        raise BearingError(f"{shown(str(path), False)}: {exc}") from None
+        raise BearingError(f"{shown_path(path)}: {exc}") from None
 
 
 # --- kinematics -------------------------------------------------------------------------------

@@ -55,7 +55,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..config import load_yaml
-from ..limits import LIMITS, shown
+from ..limits import LIMITS, shown, shown_path
 from .model import Structure
 
 STRUCTURE_KEYS: tuple[str, ...] = tuple(f.name for f in fields(Structure))
@@ -392,9 +392,9 @@ def load_rig_file(path: str | Path | None) -> Rig:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise ValueError(f"{shown(str(path), False)}: a structure file is a mapping of "
+        raise ValueError(f"{shown_path(path)}: a structure file is a mapping of "
                          f"{', '.join(RIG_KEYS)} and its sections")
     try:
         return Rig.from_mapping(data)
     except ValueError as exc:
-        raise ValueError(f"{shown(str(path), False)}: {exc}") from None
+        raise ValueError(f"{shown_path(path)}: {exc}") from None
