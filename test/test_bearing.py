@@ -67,6 +67,30 @@ def test_defect_depth_from_ball_in_spall_geometry() -> None:
         br.defect_depth(d_b, 10e-3, 0.1e-3)
 
 
+def test_elliptic_integrals_match_scipy() -> None:
+    """The AGM's K(m), E(m) against ``scipy.special.ellipk/ellipe`` (an independent
+    implementation, Cephes) over the whole range, and the closed forms at m = 0."""
+    grid = np.r_[0.0, np.logspace(-12, -1, 23), np.linspace(0.1, 0.9, 17),
+                 1 - np.logspace(-1, -12, 23)]
+    for m in grid:
+        big_k, big_e = br.elliptic_ke(float(m))
+        assert big_k == pytest.approx(special.ellipk(m), rel=4e-15)
+        assert big_e == pytest.approx(special.ellipe(m), rel=4e-15)
+    assert br.elliptic_ke(0.0) == (math.pi / 2, math.pi / 2)
+    with pytest.raises(ValueError, match=r"must lie in \[0, 1\)"):
+        br.elliptic_ke(1.0)
+
+
+def test_ellipticity_solves_the_curvature_difference() -> None:
+    """The bisection's k gives back F(rho) computed with SciPy's integrals."""
+    for f_rho in (0.01, 0.1, 0.5, 0.9, 0.99, 0.999):  # near 0 F(rho) cancels to rounding
+        k = br.hertz_point_contact(1000.0, f_rho).ellipticity
+        m = 1 - 1 / k**2
+        big_k, big_e = special.ellipk(m), special.ellipe(m)
+        assert ((k * k + 1) * big_e - 2 * big_k) / ((k * k - 1) * big_e) == pytest.approx(
+            f_rho, rel=1e-9, abs=1e-13)
+
+
 def test_hertz_circular_contact_matches_closed_form() -> None:
     """Sphere of radius R on a flat: Q = (4/3) E* sqrt(R) delta^1.5, 1/E* = 2 (1 - nu^2) / E."""
     radius, youngs, nu = 0.004, 2.08e11, 0.3

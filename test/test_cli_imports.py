@@ -30,7 +30,6 @@ READS_THE_MODEL = {"--help", "info", "simulate", "analyze", "bench-monitor", "de
 conditions, the structure file's keys: ``bench`` and ``fit-rig`` too) and so imports it (which
 loads SciPy only in the functions that solve)."""
 ALLOWED = {
-    ("info",): {"scipy"},  # the Hertz contact stiffness it prints: scipy.special, brentq
     ("run", "--help"): {"rclpy", "numba", "scipy"},  # every node's parameters, from the nodes
 }
 """What a case may load of HEAVY beyond the model's imports, and why."""

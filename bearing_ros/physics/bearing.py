@@ -345,13 +345,41 @@ def _curvatures(bearing: Bearing, race: str) -> tuple[float, float, float, float
     return rho_ball, rho_ball, rho_roll, rho_groove
 
 
+def elliptic_ke(m: float) -> tuple[float, float]:
+    """Complete elliptic integrals of the first and second kind, K(m) and E(m), parameter
+    ``m`` = e^2 in [0, 1), by the arithmetic-geometric mean (Abramowitz and Stegun 17.6):
+    a0 = 1, b0 = sqrt(1 - m), c0 = sqrt(m); K = pi / (2 a_N), E = K (1 - sum 2^(n-1) c_n^2).
+    Converges quadratically; exact to rounding (tested against ``scipy.special.ellipk`` and
+    ``ellipe``), in plain Python so that the bearing's facts need no SciPy."""
+    if not 0.0 <= m < 1.0:
+        raise ValueError(f"elliptic parameter m must lie in [0, 1), got {m!r}")
+    a, b, weight = 1.0, math.sqrt(1.0 - m), 0.5
+    total = weight * m
+    while abs(a - b) > 4e-16 * a:  # a few ulps: rounding keeps a and b from meeting exactly
+        a, b, c = 0.5 * (a + b), math.sqrt(a * b), 0.5 * (a - b)
+        weight *= 2.0
+        total += weight * c * c
+    big_k = math.pi / (2.0 * a)
+    return big_k, big_k * (1.0 - total)
+
+
 def _ellipse_f(k: float) -> float:
     """F(rho) as a function of ellipticity k: ((k^2 + 1) E - 2 K) / ((k^2 - 1) E)."""
-    from scipy import special  # here: the command line's help reads this module
-
-    m = 1.0 - 1.0 / (k * k)
-    big_k, big_e = special.ellipk(m), special.ellipe(m)
+    big_k, big_e = elliptic_ke(1.0 - 1.0 / (k * k))
     return ((k * k + 1) * big_e - 2 * big_k) / ((k * k - 1) * big_e)
+
+
+def _ellipticity(f_rho: float) -> float:
+    """The ellipticity k in (1, 1e4) with F(rho)(k) = ``f_rho`` in (0, 1): bisection (F rises
+    with k) to a bracket of 1e-14 + 1e-15 k."""
+    low, high = 1.0 + 1e-12, 1e4
+    while high - low > 1e-14 + 1e-15 * high:
+        mid = 0.5 * (low + high)
+        if _ellipse_f(mid) < f_rho:
+            low = mid
+        else:
+            high = mid
+    return 0.5 * (low + high)
 
 
 def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11,
@@ -359,7 +387,7 @@ def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11
     """Exact Hertz point contact of two bodies of the same elastic material.
 
     Solves F(rho) = ((k^2+1) E(e) - 2 K(e)) / ((k^2-1) E(e)), e^2 = 1 - 1/k^2, for the ellipticity
-    k with complete elliptic integrals K, E (``scipy.special.ellipk/ellipe``), then
+    k with complete elliptic integrals K, E (:func:`elliptic_ke`), then
     delta* = (2 K / pi) (pi / (2 k^2 E))^(1/3) and, with E' = E_young / (1 - nu^2),
     K_p = (2^1.5 / 3) E' (sum rho)^(-1/2) (delta*)^(-3/2), so that Q = K_p delta^1.5
     (Q in N, delta the mutual approach in m). F(rho) = 0 is the circular contact, k = 1.
@@ -371,15 +399,11 @@ def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11
     if not (rho_sum > 0 and 0 <= f_rho < 1):
         raise BearingError("curvature sum must be > 0 and F(rho) in [0, 1); "
                            f"got {rho_sum}, {f_rho}")
-    from scipy import optimize, special
-
     if f_rho == 0.0:
         k, big_k, big_e = 1.0, math.pi / 2, math.pi / 2
     else:
-        k = optimize.brentq(lambda kk: _ellipse_f(kk) - f_rho, 1.0 + 1e-12, 1e4,
-                            xtol=1e-14, rtol=1e-15)
-        m = 1.0 - 1.0 / (k * k)
-        big_k, big_e = float(special.ellipk(m)), float(special.ellipe(m))
+        k = _ellipticity(f_rho)
+        big_k, big_e = elliptic_ke(1.0 - 1.0 / (k * k))
     delta_star = (2 * big_k / math.pi) * (math.pi / (2 * k * k * big_e)) ** (1 / 3)
     e_prime = youngs_pa / (1 - poisson**2)
     stiffness = 2**1.5 / 3 * e_prime * rho_sum**-0.5 * delta_star**-1.5
