@@ -120,7 +120,7 @@ def test_run_node_help_and_unknown_arguments_do_not_start_the_node() -> None:
 @pytest.mark.ros
 @pytest.mark.parametrize("content, words", [
     (None, "--params-file {path}: cannot read (No such file or directory)"),
-    ("a: [\n", "--params-file {path}: malformed YAML"),
+    ("a: [\n", "--params-file {path}: malformed YAML at line 2, column 1"),
 ])
 def test_run_with_a_bad_params_file_is_one_line(tmp_path, content, words) -> None:
     use_domain()

@@ -20,6 +20,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from bearing_ros.analysis.status import status_name
+from bearing_ros.commands.demo import BACKLOG_LATENCY_S
 from bearing_ros.nodes.common import reliable_qos
 
 from rosproc import Probe, use_domain
@@ -75,6 +76,10 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
         for s in msg.status:
             if s.name == name and s.level != DiagnosticStatus.STALE:
                 values = {kv.key: kv.value for kv in s.values}
+                if float(values["latency_ms"]) > 1e3 * BACKLOG_LATENCY_S:
+                    continue  # backlog worked off after the calibration: a burst of statuses
+                    # faster than the monitor's keep-last writer history is acknowledged by a
+                    # second reader (the demo skips them too); live updates are what is timed
                 arrivals.setdefault(str(int(float(values["updates"]))), time.monotonic())
 
     read_fd, write_fd = os.pipe()

@@ -325,7 +325,7 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set())
                 for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    node = executor = None
     try:
         try:
             _check_params_files(argv)
@@ -344,6 +344,8 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
         node.shutdown(executor)
         return int(getattr(node, "exit_code", 0))
     finally:
+        if executor is not None:  # before rclpy's shutdown: its __del__ after it printed an
+            executor.shutdown()  # InvalidHandle traceback ("Exception ignored in ...__del__")
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
