@@ -76,7 +76,7 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
         for s in msg.status:
             if s.name == name and s.level != DiagnosticStatus.STALE:
                 values = {kv.key: kv.value for kv in s.values}
-                if float(values["latency_ms"]) > 1e3 * BACKLOG_LATENCY_S:
+                if not float(values.get("latency_ms", "inf")) <= 1e3 * BACKLOG_LATENCY_S:
                     continue  # backlog worked off after the calibration: a burst of statuses
                     # faster than the monitor's keep-last writer history is acknowledged by a
                     # second reader (the demo skips them too); live updates are what is timed

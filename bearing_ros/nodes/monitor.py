@@ -172,6 +172,7 @@ class MonitorNode(Node, StoppableNode):
         self._queue: queue.Queue[tuple[Any, ...] | None] = queue.Queue()
         self._sent_key: tuple[str, str] | None = None
         self._published: Update | None = None  # the last update the worker published
+        self._published_latency = "nan"  # its latency_ms as published
         self._sent_at = -np.inf
         # the baseline parameter: the value in force and the one marked (worker), and a refused
         # one to put back (worker -> executor: a single reference)
@@ -316,7 +317,10 @@ class MonitorNode(Node, StoppableNode):
         if status.update is not None and status.update is not self._published:
             return  # the worker publishes it next (with its latency): no repeat before that
         if status.key != self._sent_key or time.monotonic() - self._sent_at >= HEARTBEAT_S:
-            self._send(status.level, status.message, status.values, status.key)
+            values = status.values
+            if status.update is not None:  # a repeat of the update: with its latency as sent
+                values = {**values, "latency_ms": self._published_latency}
+            self._send(status.level, status.message, values, status.key)
 
     def _log_calibration(self, status: Status) -> None:
         """The calibration on the console: its start, each curve done, a line at least every
@@ -391,6 +395,7 @@ class MonitorNode(Node, StoppableNode):
         latency_ms = (time.time_ns() - update.stamp_ns) / 1e6
         values["latency_ms"] = repr(latency_ms)
         self._send(update.level, update.message, values, (update.level, ""))
+        self._published_latency = values["latency_ms"]  # first: the heartbeat reads both
         self._published = update  # sent: the heartbeat may repeat it from now on
         self._log_update(update)
         numeric = dict(update.numeric_values(), latency_ms=latency_ms)
