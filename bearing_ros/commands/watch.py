@@ -178,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
     received: list[tuple[str, str, str, dict[str, str], float]] = []
     names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
     init_client()
+    node = None
     try:
         node = rclpy.create_node("bearing_ros_watch")
 
@@ -212,4 +213,6 @@ def run(args: argparse.Namespace) -> int:
             raise  # SIGTERM: 143, as every command
         return 0  # Ctrl-C is how a watch ends
     finally:
+        if node is not None:  # its subscription gone before the context: a prompt exit
+            node.destroy_node()
         rclpy.try_shutdown()
