@@ -13,6 +13,7 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -62,9 +63,20 @@ class Output:
 
 
 def watch(*args: str, stdout: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "bearing_ros.cli", "watch", *args],
-                            stdin=subprocess.DEVNULL, stdout=stdout, stderr=subprocess.PIPE,
+    """A watch process whose stderr goes to a temporary file (``proc.err_file``), not to a pipe
+    nobody reads until the end: a full one would block the watch in a write, deaf to SIGINT."""
+    err_file = tempfile.TemporaryFile()
+    proc = subprocess.Popen([sys.executable, "-m", "bearing_ros.cli", "watch", *args],
+                            stdin=subprocess.DEVNULL, stdout=stdout, stderr=err_file,
                             env=dict(os.environ))
+    proc.err_file = err_file
+    return proc
+
+
+def err_of(proc: subprocess.Popen) -> str:
+    """The last 3000 characters a :func:`watch` printed on stderr."""
+    proc.err_file.seek(0)
+    return proc.err_file.read().decode(errors="replace")[-3000:]
 
 
 def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> None:
@@ -102,8 +114,8 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
             for child in (piped, tty):
                 child.send_signal(signal.SIGINT)
             stopped_at = time.monotonic()
-            assert piped.wait(timeout=60) == 0, piped.stderr.read()
-            assert tty.wait(timeout=60) == 0, tty.stderr.read()
+            assert piped.wait(timeout=60) == 0, err_of(piped)
+            assert tty.wait(timeout=60) == 0, err_of(tty)
             exit_s = time.monotonic() - stopped_at  # 15 s was too short once in the whole tier
             assert exit_s < 60, exit_s
     finally:

@@ -303,7 +303,7 @@ def run(args: argparse.Namespace) -> int:
     from std_msgs.msg import String
 
     from ..analysis.status import status_name
-    from ..io.stream import META_TOPIC, StreamMeta
+    from ..io.stream import META_TOPIC, VIBRATION_TOPIC, StreamMeta
     from ..nodes.common import latched_qos, reliable_qos
     from .param import call_service
 
@@ -352,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
 
         start = time.monotonic()
         shown, seen, changed_at, first_at, baseline = 0, 0, None, None, ""
+        recording = False  # the recorder subscribed: updates are shown (and Ctrl-C keeps a log)
         patience = Patience(args.timeout_s, start)
         waiting = WaitingLines()
         backlog = Backlog()
@@ -372,7 +373,10 @@ def run(args: argparse.Namespace) -> int:
                 if line:
                     print(line, flush=True)
                 patience.check(now)
-            for stamp, values in updates[shown:]:
+            recording = recording or any(
+                info.node_name == "recorder"
+                for info in node.get_subscriptions_info_by_topic(VIBRATION_TOPIC))
+            for stamp, values in (updates[shown:] if recording else ()):
                 if values.get("baseline", "") != baseline:  # set (or refused: the monitor says)
                     baseline = values.get("baseline", "")
                     print(f"demo: monitor's baseline: {baseline or 'none'}", flush=True)
@@ -382,7 +386,7 @@ def run(args: argparse.Namespace) -> int:
                 if show:
                     print(_line(stamp - start, _set_clearance(meta, values), values), flush=True)
                     first_at = now if first_at is None else first_at
-            shown = len(updates)
+            shown = len(updates) if recording else shown
             if first_at is not None and changed_at is None and now - first_at >= args.before_s:
                 request = SetParameters.Request(parameters=[Parameter(
                     "clearance_um", Parameter.Type.DOUBLE,
