@@ -25,6 +25,7 @@ from bearing_ros.commands.demo import BACKLOG_LATENCY_S
 from bearing_ros.nodes.common import reliable_qos
 
 from rosproc import Probe, use_domain
+from test_cli_errors import default_sigint
 
 pytestmark = pytest.mark.ros
 
@@ -68,7 +69,7 @@ def watch(*args: str, stdout: int) -> subprocess.Popen:
     err_file = tempfile.TemporaryFile()
     proc = subprocess.Popen([sys.executable, "-m", "bearing_ros.cli", "watch", *args],
                             stdin=subprocess.DEVNULL, stdout=stdout, stderr=err_file,
-                            env=dict(os.environ))
+                            env=dict(os.environ), preexec_fn=default_sigint)  # as from a shell
     proc.err_file = err_file
     return proc
 
