@@ -80,9 +80,9 @@ def err_of(proc: subprocess.Popen) -> str:
     return proc.err_file.read().decode(errors="replace")[-3000:]
 
 
-@pytest.mark.xfail(strict=False, reason="known: fails at the end of the whole ros tier (3 runs of "
-                   "3 on 2026-12-24), passes alone or after the recorder, speed and shutdown "
-                   "tests (6 of 6); cause not found yet")
+@pytest.mark.xfail(strict=False, reason="known: failed in every whole ros tier run on 2026-12-24 "
+                   "(5 of 5: updates not shown once, then no exit on SIGINT), passed in every "
+                   "smaller run (8 of 8, alone or after other ros files); cause not found yet")
 def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> None:
     use_domain()
     arrivals: dict[str, float] = {}  # update number -> when the probe got it
