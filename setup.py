@@ -49,6 +49,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config/rigs", glob("config/rigs/*.yaml")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")
          + glob("config/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
@@ -70,7 +71,7 @@ setup(
         "pandas>=2",  # the datasets' tables as DataFrames (docs/datasets.md)
         *ROS_WHEELS,
     ],
-    extras_require={"test": ["pytest>=7", "rosbags>=0.9", "ruff>=0.6"],
+    extras_require={"test": ["pytest>=7", "pytest-xdist>=3", "rosbags>=0.9", "ruff>=0.6"],
                     "colcon": ["colcon-common-extensions>=0.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",

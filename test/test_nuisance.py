@@ -167,6 +167,7 @@ def test_the_carry_bench_rigs_and_summary() -> None:
     assert s["mae_um"] == pytest.approx(15.5) and s["interval_um"] == 20.0
 
 
+@pytest.mark.slow  # a real record's own calibration point (30 s at load 7)
 def test_a_real_outer_race_fault_is_not_explained_by_varying_compliance(cwru_dir) -> None:
     """CWRU record 130 (outer race, a rig the model does not describe): the healthy mixture must
     not turn its call into "none"."""

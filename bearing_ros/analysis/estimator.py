@@ -21,7 +21,7 @@ interval without the baseline the rig has changed, or departs from the model mor
 baseline shows: the answer without it is given, with a note (widened, never a tight wrong one).
 
 **Fault.** The envelope lines decide the fault
-(:func:`~bearing_ros.analysis.decision.decide_fault`). One physical effect needs the model: a
+(:func:`~bearing_ros.analysis.decision.decide`). One physical effect needs the model: a
 healthy bearing with clearance vibrates at the ball-pass frequency (varying compliance), and in this
 model each ball entering the load zone excites the structural resonances, so a healthy simulated
 bearing shows BPFO lines in its envelope spectrum. An ``outer`` call (or ``unknown`` leaning to
@@ -52,6 +52,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..defaults import WINDOW_S
+from ..limits import LIMITS, shown
 from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
 from .diagnostics import Analysis, analyze
@@ -88,7 +89,7 @@ estimated, and a baseline may be taken, only for these)."""
 REPORT_FIELDS: tuple[str, ...] = ("fault", "fault_confidence", "clearance_um", "clearance_um_low",
                                   "clearance_um_high", "iso_class", "health", "features",
                                   "spall_width_mm", "spall_width_mm_low", "spall_width_mm_high",
-                                  "weights")
+                                  "weights", "inputs")
 """Keys of :meth:`HealthReport.to_dict`, in order (the ``analyze --json`` object and the monitor's
 diagnostic values); the feature keys are :func:`~bearing_ros.analysis.diagnostics.feature_names`."""
 
@@ -211,6 +212,9 @@ class HealthReport:
         weights: each inverted indicator's weight in the clearance estimate (share of the Fisher
             information, nuisances included; empty without a fit).
         baseline: this window taken as a baseline (:func:`fit_baseline`; None otherwise).
+        inputs: the input check of the window (:func:`~bearing_ros.analysis.decision.
+            input_check`): ``ok``, ``speed not measured`` or ``contradicted: <reason>`` (then
+            no clearance is given).
     """
 
     fault: str
@@ -232,6 +236,7 @@ class HealthReport:
     spall_width_mm_high: float = math.nan
     weights: dict[str, float] = field(default_factory=dict)
     baseline: Baseline | None = None
+    inputs: str = "ok"
 
     def to_dict(self) -> dict[str, Any]:
         """The :data:`REPORT_FIELDS` as plain JSON values (NaN becomes ``None``)."""
@@ -274,6 +279,10 @@ def assess(analysis: Analysis, point: OperatingPoint, calibrator: Calibrator,
     fault, confidence = decision.fault, decision.confidence
     notes: list[str] = []
     unknown = ClearanceEstimate(math.nan, math.nan, math.nan, math.nan, False)
+    if decision.contradicted:  # the stated sample rate or speed is not the signal's
+        level, reasons = health_level(fault, confidence, math.nan, point.bearing)
+        return _report(analysis, fault, confidence, unknown, level,
+                       reasons + [f"inputs {decision.inputs}: no clearance"], point, end_sample)
     if not use_model or analysis.order_tracked:
         level, reasons = health_level(fault, confidence, math.nan, point.bearing)
         why = ("the speed varies in the window: fault lines over shaft angle (orders), no "
@@ -357,7 +366,8 @@ def _report(analysis: Analysis, fault: str, confidence: float, est: ClearanceEst
         envelope_amplitude=analysis.envelope.amplitude, line_fault=analysis.decision.fault,
         reasons=tuple(reasons), model_fit=est.reduced_cost, end_sample=end_sample,
         spall_width_mm=est.width_mm, spall_width_mm_low=est.width_low_mm,
-        spall_width_mm_high=est.width_high_mm, weights=est.weights)
+        spall_width_mm_high=est.width_high_mm, weights=est.weights,
+        inputs=analysis.decision.inputs)
 
 
 def fit_baseline(report: HealthReport, features: Mapping[str, float] | np.ndarray,
@@ -389,11 +399,17 @@ def fit_baseline(report: HealthReport, features: Mapping[str, float] | np.ndarra
 
 
 def check_baseline_clearance(clearance_um: float, clearance_sd_um: float) -> None:
-    """Raise ValueError (one line) unless both are finite and non-negative."""
+    """Raise ValueError (one line) unless both are finite and non-negative and no more than
+    a clearance may be (:data:`~bearing_ros.limits.LIMITS`), so that a value no model takes is
+    refused when it is given, not at the window it marks."""
     if not (math.isfinite(clearance_um) and clearance_um >= 0
             and math.isfinite(clearance_sd_um) and clearance_sd_um >= 0):
         raise ValueError(f"baseline clearance {clearance_um:g} +/- {clearance_sd_um:g} um: "
                          "finite non-negative values needed")
+    limit = LIMITS["clearance_um"]
+    if not (limit.contains(clearance_um) and limit.contains(clearance_sd_um)):
+        raise ValueError(f"baseline clearance {clearance_um:g} +/- {clearance_sd_um:g} um: "
+                         f"each must lie in {limit.interval()}")
 
 
 def class_clearance(iso_class: str, bearing: Bearing) -> tuple[float, float]:
@@ -405,7 +421,7 @@ def class_clearance(iso_class: str, bearing: Bearing) -> tuple[float, float]:
     """
     table = clearance_table(bearing.bore)
     if iso_class not in table:
-        raise ValueError(f"no ISO class {iso_class!r} for the {bearing.name}; classes: "
+        raise ValueError(f"no ISO class {shown(iso_class)} for the {bearing.name}; classes: "
                          + ", ".join(table))
     low, high = table[iso_class]
     return (low + high) / 2, (high - low) / math.sqrt(12.0)
@@ -428,7 +444,7 @@ def baseline_clearance(text: str, bearing: Bearing | None
         value = float(text)
     except ValueError:
         if bearing is None:
-            raise ValueError(f"baseline {text!r}: an ISO class needs the bearing, not known "
+            raise ValueError(f"baseline {shown(text)}: an ISO class needs the bearing, not known "
                              "yet (no stream metadata)") from None
         clearance, sd = class_clearance(text, bearing)
         return clearance, sd, f"ISO class {text} assumed"

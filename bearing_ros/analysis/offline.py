@@ -245,7 +245,7 @@ def analyze_file(path: Path, options: Options, calibrator: Calibrator, *,
     (no clearance, which needs m/s^2), and the report says so.
 
     A record with a speed channel (``speed_rpm``) is analysed with it: over shaft angle when it
-    varies by more than the line search's tolerance (then without a clearance).
+    varies by more than ``family_slip`` (then without a clearance).
 
     ``baseline``: estimate the clearance relative to it; ``baseline_clearance`` (a clearance in
     um or an ISO class of the file's bearing, :func:`~bearing_ros.analysis.estimator.
@@ -413,7 +413,7 @@ def analyze_log(path: Path, options: Options, calibrator: Calibrator,
                 speed = parse_speed_chunk(*decode_float64_multiarray(message.data))
             except ValueError as exc:  # MalformedChunk too
                 events += core.reject(exc if isinstance(exc, MalformedChunk)
-                                      else MalformedChunk("layout", str(exc)))
+                                      else MalformedChunk("layout", str(exc)), speed=True)
                 continue
             events += core.speed(speed.first_sample, speed.samples[0])
             continue

@@ -8,19 +8,20 @@ through the same class, so live and offline give the same updates on the same da
 analysed with the latest metadata of its run that holds from its first sample on; without
 metadata (or with ``use_stream_meta`` off), with the facts given at construction.
 
-**Sample accounting.** Chunks are placed by their first sample. A chunk that leaves a hole is
-held back for one chunk, so a swapped pair is put back in order; a hole that stays is counted in
-``dropped_samples`` (samples that never came; one that comes later is taken off again and
-counted as reordered). A chunk whose samples all came before is a duplicate. Sequence numbers
-only name chunks: a jump in them loses nothing. A chunk at sample 0 with sequence 0 (or any chunk
-going back in time while metadata of a new run waits) starts a new stream.
+**Sample accounting** (:mod:`~bearing_ros.analysis.chunk_order`): chunks are placed by their
+first sample; a swapped pair is put back in order, a hole counted (samples and chunks), a chunk
+received again a duplicate however old, a chunk going back that the next one continues a new
+run; the counters add up to the chunks sent.
 
 **The window's life cycle.** The window starts afresh at a stream start, a restart of the source
 (``continuous: false``), a change of the facts, a hole, and after a refused chunk; no window is
 judged until a full window of contiguous samples has arrived after it. Windows start on a grid
 of hops counted from the run's sample 0, so receivers that joined at different chunks (the live
-monitor, a recorder) judge the same windows. A chunk longer than ``max_chunk_s`` is refused
-(counted, one line), so no chunk costs more than that much analysis.
+monitor, a recorder) judge the same windows. A chunk longer than ``max_chunk_s`` (at the sample
+rate of the metadata that holds for it) is refused (counted, one line), so no chunk costs more
+than that much analysis. Metadata is checked field by field before it is taken
+(:meth:`~bearing_ros.io.stream.StreamMeta.checked`); unusable metadata is counted, noted once and
+changes nothing.
 
 **The speed channel** (:mod:`~bearing_ros.analysis.speed_channel`): a chunk is analysed with the
 shaft speed sent beside it, when it came; a chunk may wait for its speed until the next chunk.
@@ -29,9 +30,10 @@ shaft speed sent beside it, when it came; a chunk may wait for its speed until t
 when the last windows agree, or the clearance's interval is sure of it.
 
 **The status** (:meth:`StreamMonitor.status`): the last update's level while updates keep
-coming; STALE with the reason when none came when due: no data (no chunk for a chunk's length
-plus a hop), machine stopped (rpm 0), constant samples (a dead sensor: no window is judged across
-them), calibrating a new operating point (with its progress: the calibrator's
+coming and the last chunk was not refused; STALE with the reason otherwise: no data (no chunk for
+a chunk's length plus a hop), chunks refused (the last one received oversized or malformed, until
+one is taken), machine stopped (rpm 0), constant samples (a dead sensor: no window is judged
+across them), calibrating a new operating point (with its progress: the calibrator's
 :class:`~bearing_ros.analysis.calibration.CalibrationProgress`, curve and run, in the message
 and in ``calibration_*`` values), the analysis otherwise busy, a window still filling after a
 restart, or a stream the analysis cannot take.
@@ -40,28 +42,29 @@ restart, or a stream the analysis cannot take.
 input (:meth:`StreamMonitor.meta`, :meth:`~StreamMonitor.reject`, :meth:`~StreamMonitor.chunk`,
 :meth:`~StreamMonitor.speed`, :meth:`~StreamMonitor.flush`) returns the events of that call: the
 updates of the windows it judged, the notices (trouble: the first of each kind, which is then only
-counted, and every baseline refused; the caller logs a warning) and the changes (a baseline set:
-the caller logs information). Nothing waits in the core for the caller to read and clear; what
-it keeps is state: the ``counters`` and the kinds of trouble already noted. A baseline asked for
-(:meth:`StreamMonitor.set_baseline`) is taken with the next judged window: the call that judges
-it says what came of it.
+counted, every baseline refused, and each change of the input check: the signal starts or stops
+contradicting the stated sample rate or speed; the caller logs a warning) and the changes (a
+baseline set: the caller logs information). Nothing waits in the core for the caller to read and
+clear; what it keeps is state: the ``counters`` and the kinds of trouble already noted. A
+baseline asked for (:meth:`StreamMonitor.set_baseline`) is taken with the next judged window: the
+call that judges it says what came of it.
 """
 
 from __future__ import annotations
 
 import time
-from collections import deque
 from typing import Callable
 
 import numpy as np
 
 from ..io.stream import Chunk, MalformedChunk, StreamMeta
 from .calibration import Baseline, Calibrator
+from .chunk_order import ChunkOrder, Placed
 from .estimator import HealthReport, baseline_clearance, check_baseline_clearance
 from .health import HealthFilter
 from .monitor import RollingMonitor
 from .speed_channel import SpeedChannel
-from .status import COUNTERS, STALE, Events, Status, Update, summary
+from .status import COUNTERS, REFUSED_COUNTERS, STALE, Events, Status, Update, summary
 from .stream_facts import MetadataRule, MonitorSettings, StreamFacts
 
 
@@ -96,16 +99,17 @@ class StreamMonitor:
         self._rule = MetadataRule()
         self._facts: StreamFacts | None = None
         self._monitor: RollingMonitor | None = None
-        self._next: int | None = None       # stream index of the next new sample
-        self._held: tuple[Chunk, int] | None = None
-        self._holes: deque[list[int]] = deque(maxlen=64)  # [start, end) never received (yet)
+        self._notices: list[str] = []  # of the chunk order, until the call returns them
+        self._order = ChunkOrder(self.counters, self._counted, self._rule.other_run_waits)
         # the state status() reads (single references, written here only)
         self._problem: tuple[str, str] | None = None  # (kind, reason) why windows are not judged
+        self._refusing: str | None = None  # why the last chunk received was refused
         self._window_start = 0
         self._reset_reason = "the start of the stream"
         self._constant_since: int | None = None
         self._busy_since: float | None = None
         self._arrived_s: float | None = None
+        self._receipts = False  # whether arrived() keeps the data clock (a node does)
         self._chunk_s = 0.0
         self._last: Update | None = None
         self._last_s: float | None = None
@@ -113,6 +117,7 @@ class StreamMonitor:
         self._waiting: tuple[Chunk, int] | None = None  # a chunk whose speed has not come yet
         self._baseline: Baseline | None = None  # carried to the next RollingMonitor
         self._mark: tuple[float, float, str] | None = None  # a mark made before one existed
+        self._contradicted = False  # the last judged window's inputs were contradicted
 
     @property
     def facts(self) -> StreamFacts | None:
@@ -197,7 +202,7 @@ class StreamMonitor:
         try:
             self._speeds.add(first_sample, speed_rpm)
         except ValueError as exc:
-            self._count("malformed_chunks", "malformed:speed", str(exc), out)
+            self._count("malformed_speed_chunks", "malformed:speed", str(exc), out)
             return out
         if self._waiting is not None and self._waiting[0].first_sample == first_sample:
             self._busy_since = self._clock()
@@ -212,36 +217,48 @@ class StreamMonitor:
         come)."""
         waiting, self._waiting = self._waiting, None
         if waiting is not None:
-            self._place(*waiting, out)
+            self._analyse(self._order.place(*waiting), out)
 
-    def reject(self, error: MalformedChunk) -> Events:
+    def reject(self, error: MalformedChunk, speed: bool = False) -> Events:
         """Count a message that did not parse as a chunk (:func:`~bearing_ros.io.stream.
-        parse_chunk`'s error)."""
+        parse_chunk`'s error; ``speed``: :func:`~bearing_ros.io.stream.parse_speed_chunk`'s,
+        counted apart and no refused chunk)."""
         out = Events()
-        counter = "nonfinite_chunks" if error.kind == "nonfinite" else "malformed_chunks"
         seq = "unknown" if error.sequence is None else error.sequence
-        self._count(counter, f"malformed:{error.kind}",
-                    f"skipping malformed chunk seq={seq} ({error.kind}: {error})", out)
+        line = f"skipping malformed {'speed ' if speed else ''}chunk seq={seq} ({error.kind}: " \
+               f"{error})"
+        if speed:
+            self._count("malformed_speed_chunks", "malformed:speed", line, out)
+            return out
+        self._order.rejected(error.sequence)
+        self._count("nonfinite_chunks" if error.kind == "nonfinite" else "malformed_chunks",
+                    f"malformed:{error.kind}", line, out)
+        self._refusing = line
         return out
 
     def arrived(self) -> None:
-        """A chunk arrived (call on receipt, before queueing: the status's data clock)."""
+        """A vibration message arrived (call on receipt, before parsing and queueing, for every
+        one: the status's data clock; once called, only these calls keep it, so that a worker
+        catching up a backlog does not hide that the data stopped)."""
         self._arrived_s = self._clock()
+        self._receipts = True
 
     def chunk(self, chunk: Chunk, stamp_ns: int = 0) -> Events:
         """Take one well-formed chunk; its events (the updates of every window it completes, in
         order)."""
         out = Events()
         self._busy_since = now = self._clock()
-        self._arrived_s = now if self._arrived_s is None else max(self._arrived_s, now)
+        if not self._receipts:  # no receipt clock (a log analysed): the data clock is this call's
+            self._arrived_s = now if self._arrived_s is None else max(self._arrived_s, now)
         self.counters["chunks"] += 1
         try:
             if not self._refused(chunk, out):
                 self._release(out)  # one that waited for its speed goes on without it
-                if self._speeds.awaited(chunk.first_sample, stream_start=self._next is None):
+                if self._speeds.awaited(chunk.first_sample,
+                                        stream_start=self._order.next is None):
                     self._waiting = (chunk, stamp_ns)  # its speed may come just after it
                 else:
-                    self._place(chunk, stamp_ns, out)
+                    self._analyse(self._order.place(chunk, stamp_ns), out)
         finally:
             self._busy_since = None
         return out
@@ -255,107 +272,47 @@ class StreamMonitor:
 
     def _flush(self, out: Events) -> None:
         self._release(out)
-        held, self._held = self._held, None
-        if held is not None:
-            self._accept(*held, out, hole=held[0].first_sample - self._next)
+        self._analyse(self._order.flush(), out)
 
-    # --- placing chunks ---------------------------------------------------------------------------
-
-    def _place(self, c: Chunk, stamp_ns: int, out: Events) -> None:
-        expected = self._next
-        if expected is None or (c.first_sample < expected and self._starts_a_run(c)):
-            self._flush(out)
-            self._start_stream()
-            self._accept(c, stamp_ns, out, new_stream=True)
-        elif c.first_sample == expected:
-            self._accept(c, stamp_ns, out)
-            if self._held is not None:  # c came after the held one, its successor
-                later, later_stamp = self._held
-                self._count("reordered_chunks", "reordered",
-                            f"chunk seq={c.sequence} arrived after seq={later.sequence}; put "
-                            "back in order", out)
-                if later.first_sample <= self._next:
-                    self._held = None
-                    self._place(later, later_stamp, out)
-        elif c.first_sample < expected:
-            self._late(c, out)
-        elif self._held is None:
-            self._held = (c, stamp_ns)
-        elif self._held[0].first_sample == c.first_sample:
-            self._late(c, out)
-        else:  # a second chunk past the hole: the hole is real
-            first, second = sorted([self._held, (c, stamp_ns)], key=lambda h: h[0].first_sample)
-            self._held = None
-            self._accept(*first, out, hole=first[0].first_sample - expected)
-            self._place(*second, out)
-
-    def _starts_a_run(self, c: Chunk) -> bool:
-        """Whether a chunk going back in time starts a new run of the source (rather than
-        being late): back at sample 0 with sequence 0, metadata of another run waiting, or more
-        than a window back without filling a hole."""
-        if (c.sequence == 0 and c.first_sample == 0) or self._rule.other_run_waits():
-            return True
-        facts = self.facts
-        horizon = int(self.settings.window_s * facts.fs_hz) if facts else 0
-        end = c.first_sample + c.n
-        return end <= self._next - horizon and not any(
-            min(end, b) > max(c.first_sample, a) for a, b in self._holes)
+    # --- refusing chunks -------------------------------------------------------------------------
 
     def _refused(self, c: Chunk, out: Events) -> bool:
-        """Refuse a chunk longer than ``max_chunk_s`` (at the sample rate in force) before it
-        costs anything; the stream runs on past it when it was the next one."""
-        facts = self.facts
+        """Refuse a chunk longer than ``max_chunk_s`` (at the sample rate of the metadata that
+        holds for it, else of the facts in force) before it costs anything; the stream runs on
+        past it when it was the next one."""
+        facts = self._rule.peek(c.first_sample) or self.facts
         if facts is None or c.n <= self.settings.max_chunk_s * facts.fs_hz:
             return False
-        self._count("oversized_chunks", "oversized",
-                    f"refused chunk seq={c.sequence}: {c.n} samples per axis "
-                    f"({c.n / facts.fs_hz:.3g} s), more than max_chunk_s = "
-                    f"{self.settings.max_chunk_s:g} s", out)
-        if c.first_sample == self._next:
-            self._next += c.n
-            self._restart_window(f"the refused chunk seq={c.sequence}", self._next)
+        line = (f"refused chunk seq={c.sequence}: {c.n} samples per axis "
+                f"({c.n / facts.fs_hz:.3g} s at {facts.fs_hz:g} Hz), more than max_chunk_s = "
+                f"{self.settings.max_chunk_s:g} s")
+        self._count("oversized_chunks", "oversized", line, out)
+        self._refusing = line
+        self._chunk_s = c.n / facts.fs_hz  # it came: the next one is due after it
+        was_next = c.first_sample == self._order.next
+        placed = self._order.refused(c)
+        if was_next:
+            self._restart_window(f"the refused chunk seq={c.sequence}", self._order.next)
+        self._analyse(placed, out)
         return True
 
-    def _late(self, c: Chunk, out: Events) -> None:
-        """A chunk whose samples lie before the next expected one: late, or a duplicate."""
-        start, end = c.first_sample, c.first_sample + c.n
-        recovered = 0
-        for hole in list(self._holes):
-            a, b = hole
-            overlap = min(end, b) - max(start, a)
-            if overlap > 0:
-                recovered += overlap
-                self._holes.remove(hole)
-                self._holes.extend(h for h in ([a, start], [end, b]) if h[1] > h[0])
-        if recovered:
-            self.counters["dropped_samples"] -= recovered
-            self._count("reordered_chunks", "reordered",
-                        f"chunk seq={c.sequence} came after its successors (too late for the "
-                        "window); its samples are not counted as dropped", out)
-        else:
-            self._count("duplicate_chunks", "duplicate",
-                        f"chunk seq={c.sequence} (first sample {c.first_sample}) received "
-                        "again; skipped", out)
-
-    def _start_stream(self) -> None:
-        self.counters["stream_starts"] += 1
-        self._rule.new_run()
-        self._next = None
-        self._holes.clear()
-
     # --- analysing chunks in order ----------------------------------------------------------------
+
+    def _analyse(self, placed: list[Placed], out: Events) -> None:
+        out.notices += self._notices  # the chunk order's, from placing them
+        self._notices.clear()
+        for p in placed:
+            if p.new_stream:
+                self.counters["stream_starts"] += 1
+                self._rule.new_run()
+            self._accept(p.chunk, p.stamp_ns, out, p.hole, p.new_stream)
 
     def _accept(self, c: Chunk, stamp_ns: int, out: Events, hole: int = 0,
                 new_stream: bool = False) -> None:
         # the facts by the metadata rule, and whether the source ran on
         facts, continuous = self._rule.take(c.first_sample) or (self.facts, True)
-        self._next = c.first_sample + c.n
-        if hole:
-            self.counters["dropped_samples"] += hole
-            self._holes.append([c.first_sample - hole, c.first_sample])
-            self._count(None, "dropped",
-                        f"{hole} samples missing before chunk seq={c.sequence} (first sample "
-                        f"{c.first_sample}); counted in dropped_samples", out)
+        self._refusing = None  # a chunk taken: the refusals, if any, are over
+        end = c.first_sample + c.n
         if facts is None:
             self._problem = ("metadata", "waiting for stream metadata (sample rate, bearing, "
                                          "speed)")
@@ -380,8 +337,7 @@ class StreamMonitor:
         if c.n > 1 and x.min() == x.max():  # a dead sensor: no window is judged across it
             if self._constant_since is None:
                 self._constant_since = c.first_sample
-            self._restart_window(f"constant samples from sample {self._constant_since}",
-                                 self._next)
+            self._restart_window(f"constant samples from sample {self._constant_since}", end)
             self._problem = ("constant", f"the signal is constant from sample "
                                          f"{self._constant_since} on (dead sensor?)")
             return
@@ -393,8 +349,11 @@ class StreamMonitor:
                                     shaft_hz=None if speed is None else speed[skip:])
         out.notices += pushed.notices
         out.changes += pushed.changes
+        if pushed.baseline_taken is not None:
+            out.baseline_taken = pushed.baseline_taken
         for report in pushed.reports:
             self._problem = None
+            self._check_inputs(report, out)
             out.updates.append(self._judge(report, c, stamp_ns, facts))
 
     def _configure(self, facts: StreamFacts) -> None:
@@ -406,6 +365,7 @@ class StreamMonitor:
             self._mark = self._monitor.marked or self._mark
         self._monitor = None
         self._problem = None
+        self._contradicted = False  # new facts: judged afresh
         s = self.settings
         if facts.rpm == 0:
             self._problem = ("stopped", "machine stopped (rpm 0 in the stream metadata)")
@@ -447,13 +407,32 @@ class StreamMonitor:
         self._last, self._last_s = update, self._clock()
         return update
 
+    def _check_inputs(self, report: HealthReport, out: Events) -> None:
+        """A notice when the signal starts (or stops) contradicting the stream's facts (its
+        sample rate or speed): once per change, not per window; such windows get no
+        clearance (:func:`~bearing_ros.analysis.estimator.assess`)."""
+        contradicted = report.inputs.startswith("contradicted")
+        if contradicted != self._contradicted:
+            self._contradicted = contradicted
+            at = f"from the window ending at sample {report.end_sample}"
+            out.notices.append(f"inputs {report.inputs} {at}; no clearance while it lasts"
+                               if contradicted else
+                               f"the signal agrees with the stated inputs again {at}")
+
     def _count(self, counter: str | None, kind: str, line: str, out: Events) -> None:
         """Count one trouble of a kind; the first of its kind is a notice."""
+        self._counted(counter, kind, line)
+        out.notices += self._notices
+        self._notices.clear()
+
+    def _counted(self, counter: str | None, kind: str, line: str) -> None:
+        """:meth:`_count` without the call's events at hand (the chunk order's): the notice
+        waits in ``_notices`` for the call to return it."""
         if counter is not None:
             self.counters[counter] += 1
         if kind not in self._noted:
             self._noted.add(kind)
-            out.notices.append(line + "; further ones are only counted")
+            self._notices.append(line + "; further ones are only counted")
 
     # --- the status -------------------------------------------------------------------------------
 
@@ -463,14 +442,15 @@ class StreamMonitor:
         hop = self.settings.hop_s
         last, last_s, arrived = self._last, self._last_s, self._arrived_s
         counters = {k: str(v) for k, v in self.counters.items()}
-        due = max(2 * hop, self._chunk_s + hop)
-        silent = arrived is None or now - arrived > self._chunk_s + hop
-        if last is not None and not silent and now - last_s <= due:
+        chunk_s = self._chunk_s or hop  # a hop while no chunk's length is known
+        due = max(2 * hop, chunk_s + hop)
+        silent = arrived is None or now - arrived > chunk_s + hop
+        if last is not None and not silent and self._refusing is None and now - last_s <= due:
             values = dict(last.values())
             values.update(counters)
             return Status(last.level, last.message, values, (last.level, ""), last)
         # an overdue update with no chunk for one and a half chunks: the data stopped
-        silent = silent or now - arrived > 1.5 * self._chunk_s
+        silent = silent or now - arrived > 1.5 * chunk_s
         kind, reason = self._stale_reason(now, arrived, silent)
         values = {"stale_reason": kind, **counters}
         if last is not None:
@@ -485,6 +465,10 @@ class StreamMonitor:
             return "waiting", "waiting for vibration data"
         if silent:
             return "silent", f"no vibration data for {now - arrived:.1f} s"
+        refusing = self._refusing
+        if refusing is not None:
+            refused = sum(self.counters[k] for k in REFUSED_COUNTERS)
+            return "refused", f"refusing the chunks ({refused} so far): {refusing}"
         busy, progress = self._busy_since, self.calibrator.progress
         if busy is not None and progress is not None:
             return "calibrating", progress.describe()
@@ -495,8 +479,9 @@ class StreamMonitor:
         if problem is not None:
             return problem
         facts, start = self._facts, self._window_start
-        if facts is not None and self._next is not None:
-            have = max(0, self._next - start) / facts.fs_hz
+        next_sample = self._order.next
+        if facts is not None and next_sample is not None:
+            have = max(0, next_sample - start) / facts.fs_hz
             if have < self.settings.window_s:
                 return "filling", (f"filling the window after {self._reset_reason}: "
                                    f"{have:.2f} of {self.settings.window_s:g} s")
