@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from bearing_ros.analysis import calibration as cal
-from bearing_ros.analysis import estimator
+from bearing_ros.analysis import estimator, health_rules
 from bearing_ros.analysis.calibration import store
 from bearing_ros.analysis.diagnostics import feature_names
 from bearing_ros.analysis.monitor import RollingMonitor
@@ -113,7 +113,7 @@ def test_cache_dir_is_the_user_cache_never_the_repo(monkeypatch, tmp_path) -> No
     (0.0, "below C2"), (8.0, "C2/CN"), (15.0, "CN/C3"), (25.0, "C3/C4"), (45.0, "C5"),
     (60.0, "beyond C5"), (math.nan, "unknown")])
 def test_iso_class(clearance: float, expected: str) -> None:
-    assert estimator.iso_class(clearance, B6206) == expected
+    assert health_rules.iso_class(clearance, B6206) == expected
 
 
 @pytest.mark.parametrize("low, high, expected", [
@@ -123,7 +123,7 @@ def test_iso_class(clearance: float, expected: str) -> None:
 def test_the_iso_class_of_an_interval_is_every_class_it_reaches(low, high, expected) -> None:
     """The demo printed "C4/C5" for 41 um [0, 93.5]: the interval, not the point, says which
     classes the bearing may be in."""
-    assert estimator.iso_class((low + high) / 2, B6206, low, high) == expected
+    assert health_rules.iso_class((low + high) / 2, B6206, low, high) == expected
 
 
 @pytest.mark.parametrize("fault, confidence, clearance, level", [
@@ -136,7 +136,7 @@ def test_the_iso_class_of_an_interval_is_every_class_it_reaches(low, high, expec
     ("unknown", 0.7, math.nan, "WARN"),
 ])
 def test_health_rules(fault: str, confidence: float, clearance: float, level: str) -> None:
-    assert estimator.health_level(fault, confidence, clearance, B6206)[0] == level
+    assert health_rules.health_level(fault, confidence, clearance, B6206)[0] == level
 
 
 @pytest.mark.parametrize("clearance, low, high, level, note", [
@@ -146,7 +146,7 @@ def test_health_rules(fault: str, confidence: float, clearance: float, level: st
     (25.0, 10.0, 40.0, "OK", False),
 ])
 def test_the_clearance_level_follows_the_interval(clearance, low, high, level, note) -> None:
-    got, reasons = estimator.health_level("none", 0.99, clearance, B6206, low, high)
+    got, reasons = health_rules.health_level("none", 0.99, clearance, B6206, low, high)
     assert got == level
     assert any("may be beyond C5" in r for r in reasons) == note
 

@@ -294,7 +294,7 @@ def test_a_dead_sensor_is_stale_within_two_hops_and_never_judged() -> None:
 
 def report(fault: str = "none", confidence: float = 0.95, clearance: float = 12.0,
            low: float = 8.0, high: float = 16.0) -> HealthReport:
-    from bearing_ros.analysis.estimator import health_level
+    from bearing_ros.analysis.health_rules import health_level
 
     level, reasons = health_level(fault, confidence, clearance, B6206)
     return HealthReport(fault, confidence, clearance, low, high, "CN", level, {}, np.zeros(1),

@@ -32,15 +32,8 @@ outer) is therefore kept only when the healthy model does not explain the window
 error reaches the fault call only through the signal-to-noise ratio. Inner-race and ball lines
 cannot come from varying compliance and are never overridden.
 
-**Health rules** (:func:`health_level`): the clearance's level follows its interval, not the
-point (research issue 22: the point rule raised 50 false ERRORs in 288 off-model cases, the
-interval rule none):
-
-- ``ERROR``: an outer or inner race fault with confidence >= :data:`HIGH_CONFIDENCE`, or the
-  whole clearance interval beyond the largest C5 clearance of the bearing's bore.
-- ``WARN``: any other fault call (a race fault with lower confidence, ``ball``, ``unknown``), or
-  the whole interval above the upper limit of the nominal class (CN).
-- ``OK``: otherwise; an interval that reaches beyond C5 is noted ("may be beyond C5").
+**Health** (:mod:`~bearing_ros.analysis.health_rules`): the window's level and ISO class by
+the rules there; the clearance's level follows its interval, not the point.
 """
 
 from __future__ import annotations
@@ -53,10 +46,11 @@ import numpy as np
 
 from ..defaults import WINDOW_S
 from ..limits import LIMITS, shown
-from ..physics.bearing import Bearing, clearance_classes, clearance_table, get_bearing
+from ..physics.bearing import Bearing, clearance_table, get_bearing
 from ..physics.model import Operating, Structure
 from .diagnostics import Analysis, analyze
 from .diagnostics_config import DiagnosticsConfig
+from .health_rules import health_level, iso_class
 from .calibration import (Baseline, Calibrator, Judgement, Mixture,
                           OperatingPoint, baseline_from, draws_key, indicator_vector,
                           record_windows)
@@ -73,14 +67,6 @@ HEALTHY_FIT_LIMIT = FIT_LIMIT
 
 POOR_FIT = 2.0
 """Reduced cost above which the report notes that the model explains the window poorly."""
-
-HIGH_CONFIDENCE = 0.8
-"""Fault confidence from which a race fault is an ERROR."""
-
-NOMINAL_CLASS = "CN"
-"""The ISO class a new bearing is assumed to have."""
-
-HEALTH_LEVELS: tuple[str, ...] = ("OK", "WARN", "ERROR")
 
 CONDITION_OF_FAULT = {"none": "normal", "outer": "outer", "inner": "inner"}
 """The fault calls the model has banks for, and those banks' condition (a clearance is
@@ -137,58 +123,6 @@ def estimate_clearance(features: Mapping[str, float] | np.ndarray, mixture: Mixt
 
 # --- the report -----------------------------------------------------------------------------------
 
-def iso_class(clearance_um: float, bearing: Bearing, low_um: float | None = None,
-              high_um: float | None = None) -> str:
-    """The ISO 5753-1 class(es) of a clearance, joined by ``/`` where classes overlap; given its
-    interval ``[low_um, high_um]``, every class the interval reaches, as ``A/B`` for two and
-    ``A to B`` for more (``below C2 to beyond C5``: the interval says nothing of the class)."""
-    if not math.isfinite(clearance_um):
-        return "unknown"
-    if low_um is None or high_um is None or not (math.isfinite(low_um)
-                                                  and math.isfinite(high_um)):
-        return "/".join(clearance_classes(clearance_um, bearing.bore))
-    table = clearance_table(bearing.bore)
-    order = ["below C2", *table, "beyond C5"]
-    reached = set(clearance_classes(low_um, bearing.bore)) \
-        | set(clearance_classes(high_um, bearing.bore)) \
-        | {c for c, (lo, hi) in table.items() if lo <= high_um and hi >= low_um}
-    names = [c for c in order if c in reached]
-    return "/".join(names) if len(names) <= 2 else f"{names[0]} to {names[-1]}"
-
-
-def health_level(fault: str, confidence: float, clearance_um: float, bearing: Bearing,
-                 low_um: float | None = None, high_um: float | None = None
-                 ) -> tuple[str, list[str]]:
-    """OK / WARN / ERROR and the reasons, by the rules of the module docstring: the clearance by
-    its interval ``[low_um, high_um]`` (None: the point alone, an interval of no width)."""
-    reasons: list[str] = []
-    level = 0
-    table = clearance_table(bearing.bore)
-    if fault in ("outer", "inner"):
-        strong = confidence >= HIGH_CONFIDENCE
-        level = max(level, 2 if strong else 1)
-        reasons.append(f"{fault} race fault (confidence {confidence:.2f})")
-    elif fault in ("ball", "unknown"):
-        level = max(level, 1)
-        reasons.append(f"fault {fault} (confidence {confidence:.2f})")
-    if math.isfinite(clearance_um):
-        low = clearance_um if low_um is None or not math.isfinite(low_um) else low_um
-        high = clearance_um if high_um is None or not math.isfinite(high_um) else high_um
-        top = max(hi for _, hi in table.values())
-        nominal = table[NOMINAL_CLASS][1] if NOMINAL_CLASS in table else math.inf
-        if low > top:
-            level = 2
-            reasons.append(f"clearance beyond C5: {clearance_um:.1f} um, the whole interval "
-                           f"above {top:g} um")
-        elif low > nominal:
-            level = max(level, 1)
-            reasons.append(f"clearance above {NOMINAL_CLASS}: {clearance_um:.1f} um, the whole "
-                           f"interval above {nominal:g} um")
-        if high > top and low <= top:
-            reasons.append(f"clearance may be beyond C5 (interval reaches {high:g} um)")
-    return HEALTH_LEVELS[level], reasons
-
-
 @dataclass(frozen=True)
 class HealthReport:
     """What the monitor says about one window.
@@ -198,8 +132,9 @@ class HealthReport:
         fault_confidence: 0-1.
         clearance_um, clearance_um_low, clearance_um_high: estimate and interval, um (NaN when no
             model covers the fault: ball, unknown).
-        iso_class: the classes the clearance interval reaches (:func:`iso_class`), e.g.
-            ``CN/C3``, ``C3 to C5``, ``beyond C5``, ``unknown``.
+        iso_class: the classes the clearance interval reaches
+            (:func:`~bearing_ros.analysis.health_rules.iso_class`), e.g. ``CN/C3``, ``C3 to C5``,
+            ``beyond C5``, ``unknown``.
         health: OK / WARN / ERROR.
         features: indicators and lines (:func:`~bearing_ros.analysis.diagnostics.feature_names`).
         envelope_freqs_hz, envelope_amplitude: squared envelope spectrum (signal units squared).

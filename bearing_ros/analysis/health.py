@@ -1,8 +1,8 @@
 """Health with hysteresis: the level a monitor publishes from the levels of its windows.
 
 Pure Python, no ROS. The fault call and the clearance each give a level per window
-(:func:`~bearing_ros.analysis.estimator.health_level`); the published level is the higher of two
-filtered levels. The clearance level is the interval's: it rises at once when the estimate's
+(:func:`~bearing_ros.analysis.health_rules.health_level`); the published level is the higher of
+two filtered levels. The clearance level is the interval's: it rises at once when the estimate's
 whole 95 % interval lies beyond a class limit and falls at once when the whole interval lies
 below it (the point estimate alone never raises it); otherwise a level moves only when the last
 ``hysteresis_updates`` windows all put it on the same side, and then to the level all of them
@@ -16,7 +16,8 @@ import math
 from collections import deque
 
 from ..physics.bearing import Bearing
-from .estimator import HEALTH_LEVELS, HealthReport, health_level
+from .estimator import HealthReport
+from .health_rules import HEALTH_LEVELS, health_level
 
 
 class _Level:
