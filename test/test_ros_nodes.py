@@ -387,9 +387,10 @@ def test_player_loops_and_sigterm_closes_cleanly(tmp_path) -> None:
     copy = tmp_path / "copy.mcap"
     got: list[tuple[str, float]] = []
     with separate_domain(), Probe() as probe, NodeSet(tmp_path) as nodes:
-        probe.node.create_subscription(String, "/loop_test",
-                                       lambda m: got.append((m.data, time.monotonic())),
-                                       reliable_qos(50))
+        probe.node.create_subscription(  # the writer's clock: a busy probe takes them late
+            String, "/loop_test",
+            lambda m, info: got.append((m.data, info["source_timestamp"] / 1e9)),
+            reliable_qos(50))
         recorder = nodes.start("recorder", "-p", f"output:={copy}", "-p",
                                "topics:=[/loop_test]")
         player = nodes.start("player", "-p", f"file:={source}", "-p", "loop:=true", "-p",

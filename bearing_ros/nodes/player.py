@@ -130,10 +130,11 @@ class PlayerNode(Node, StoppableNode):
             if self._stop.wait(self._delay_s):
                 return
             while not self._stop.is_set():
-                wall0 = time.monotonic()
+                wall0 = None  # the clock starts at the first message read, not before the read
                 for message in self._log.messages(self._only):
                     if message.log_time_ns < self._start_ns:
                         continue
+                    wall0 = time.monotonic() if wall0 is None else wall0
                     due = wall0 + (message.log_time_ns - self._start_ns) / 1e9 / self._rate
                     if self._stop.wait(max(0.0, due - time.monotonic())):
                         return
