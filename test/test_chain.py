@@ -11,7 +11,7 @@ import pytest
 from scipy import signal
 
 from bearing_ros.physics.chain import OutputChain, mode_biquad
-from bearing_ros.physics.integrator import lowpass_taps
+from bearing_ros.physics.decimation import lowpass_taps
 from bearing_ros.physics.rig import Daq, MachineForce, Mode, Realism, ShaftForces, Tone
 from bearing_ros.physics.speed import SpeedProfile
 

@@ -18,9 +18,10 @@ from scipy import signal
 
 from bearing_ros import cli
 from bearing_ros.physics.batch import case_seed, simulate_batch
+from bearing_ros.physics.decimation import (decimate, decimate_from_start, decimation_filter,
+                                            oversample_for)
 from bearing_ros.physics.integrator import (GROWTH_UPDATE_S, MAX_CAGE_SLIP, StreamingSimulator,
-                                            decimate, decimate_from_start, decimation_filter,
-                                            oversample_for, simulate)
+                                            simulate)
 from bearing_ros.physics.kernels import LOCKSTEP_LANES, integrate, lockstep
 from bearing_ros.physics.model import CONDITIONS, Operating, defect_edge_times, make_model
 from bearing_ros.physics.reference import solve_reference

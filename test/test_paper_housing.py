@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bearing_ros.physics.integrator import decimate_from_start, oversample_for, simulate
+from bearing_ros.physics.decimation import decimate_from_start, oversample_for
+from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, Structure, make_model
 from bearing_ros.physics.reference import solve_reference
 from bearing_ros.physics.rig import load_rig_file

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from bearing_ros.physics.integrator import (StreamingSimulator, decimate_from_start,
-                                            oversample_for, simulate)
+from bearing_ros.physics.decimation import decimate_from_start, oversample_for
+from bearing_ros.physics.integrator import StreamingSimulator, simulate
 from bearing_ros.physics.kernels import KernelState, integrate, rig_arrays
 from bearing_ros.physics.model import Operating, make_model, static_equilibrium
 from bearing_ros.physics.reference import bearing_force_at, solve_reference

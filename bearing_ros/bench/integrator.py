@@ -10,7 +10,7 @@ defaults and the integrator's default rate), for every condition (normal, outer,
 - ``error_<condition>``: relative RMS of X_r'' against the reference solver
   (:func:`~bearing_ros.physics.reference.solve_reference`, DOP853, rtol 1e-10) over
   ``ERROR_DURATION_S``; the reference's fine-grid acceleration goes through the same decimation
-  filter (:func:`~bearing_ros.physics.integrator.decimate_from_start`);
+  filter (:func:`~bearing_ros.physics.decimation.decimate_from_start`);
 - ``scipy_rtf``: real-time factor of ``solve_ivp`` LSODA (rtol 1e-6, atol 1e-12 m; the plain
   NumPy right-hand side of :mod:`bearing_ros.physics.reference`) on the same models, total
   simulated over total wall time, ``SCIPY_DURATION_S`` each; ``scipy_error``: its error as above;
@@ -97,8 +97,8 @@ def measure(rig: Rig | None = None) -> dict[str, float]:
     """Every figure of the benchmark, measured now (with ``rig``: its figures too)."""
     # numba and scipy.integrate load here, not at import (every command imports this for --help).
     from ..physics.batch import simulate_batch
-    from ..physics.integrator import (StreamingSimulator, decimate_from_start, oversample_for,
-                                      simulate)
+    from ..physics.decimation import decimate_from_start, oversample_for
+    from ..physics.integrator import StreamingSimulator, simulate
     from ..physics.reference import solve_reference
     from ..physics.speed import SpeedProfile
 

@@ -13,7 +13,7 @@ Order, per output sample k at t_k = k / fs (two axes, each apart)::
 
 ``th_k`` and ``w_k`` are the shaft angle (the integral of the speed profile) and speed. ``D`` is
 the DAQ's anti-alias filter, at the output rate: the decimation filter's specification (pass band
-to 0.4 fs, 80 dB from 0.5 fs; :func:`~bearing_ros.physics.integrator.lowpass_taps` with no
+to 0.4 fs, 80 dB from 0.5 fs; :func:`~bearing_ros.physics.decimation.lowpass_taps` with no
 decimation, its taps given by the integrator: this module imports nothing of it), so white noise
 added before it rolls off as a real DAQ's floor does. The bearing force already went through the
 decimation filter, which is that filter at the fine rate, and the modes are linear, so running them
