@@ -12,6 +12,7 @@ import pytest
 from scipy import special
 
 from bearing_ros.physics import bearing as br
+from bearing_ros.physics import hertz
 from bearing_ros.physics.bearing import BearingError
 
 # The paper's Table 4: rpm -> (shaft, cage, BPFO, BPFI) in Hz, for the 6206.
@@ -73,18 +74,18 @@ def test_elliptic_integrals_match_scipy() -> None:
     grid = np.r_[0.0, np.logspace(-12, -1, 23), np.linspace(0.1, 0.9, 17),
                  1 - np.logspace(-1, -12, 23)]
     for m in grid:
-        big_k, big_e = br.elliptic_ke(float(m))
+        big_k, big_e = hertz.elliptic_ke(float(m))
         assert big_k == pytest.approx(special.ellipk(m), rel=4e-15)
         assert big_e == pytest.approx(special.ellipe(m), rel=4e-15)
-    assert br.elliptic_ke(0.0) == (math.pi / 2, math.pi / 2)
+    assert hertz.elliptic_ke(0.0) == (math.pi / 2, math.pi / 2)
     with pytest.raises(ValueError, match=r"must lie in \[0, 1\)"):
-        br.elliptic_ke(1.0)
+        hertz.elliptic_ke(1.0)
 
 
 def test_ellipticity_solves_the_curvature_difference() -> None:
     """The bisection's k gives back F(rho) computed with SciPy's integrals."""
     for f_rho in (0.01, 0.1, 0.5, 0.9, 0.99, 0.999):  # near 0 F(rho) cancels to rounding
-        k = br.hertz_point_contact(1000.0, f_rho).ellipticity
+        k = hertz.hertz_point_contact(1000.0, f_rho).ellipticity
         m = 1 - 1 / k**2
         big_k, big_e = special.ellipk(m), special.ellipe(m)
         assert ((k * k + 1) * big_e - 2 * big_k) / ((k * k - 1) * big_e) == pytest.approx(
@@ -94,7 +95,7 @@ def test_ellipticity_solves_the_curvature_difference() -> None:
 def test_hertz_circular_contact_matches_closed_form() -> None:
     """Sphere of radius R on a flat: Q = (4/3) E* sqrt(R) delta^1.5, 1/E* = 2 (1 - nu^2) / E."""
     radius, youngs, nu = 0.004, 2.08e11, 0.3
-    contact = br.hertz_point_contact(2 / radius, 0.0, youngs, nu)
+    contact = hertz.hertz_point_contact(2 / radius, 0.0, youngs, nu)
     e_star = youngs / (2 * (1 - nu**2))
     assert contact.stiffness == pytest.approx(4 / 3 * e_star * math.sqrt(radius), rel=1e-12)
 
@@ -123,21 +124,21 @@ def hamrock_brewe_stiffness(bearing: br.Bearing, race: str, youngs: float, nu: f
 def test_hertz_stiffness_against_hamrock_brewe(name: str) -> None:
     b = br.get_bearing(name)
     for race in ("inner", "outer"):
-        exact = br.hertz_contact(b, race).stiffness
+        exact = hertz.hertz_contact(b, race).stiffness
         approx = hamrock_brewe_stiffness(b, race, 2.08e11, 0.3)
         assert exact == pytest.approx(approx, rel=0.02), race
-    total = br.ball_stiffness(b)
+    total = hertz.ball_stiffness(b)
     k_i = hamrock_brewe_stiffness(b, "inner", 2.08e11, 0.3)
     k_o = hamrock_brewe_stiffness(b, "outer", 2.08e11, 0.3)
     assert total == pytest.approx((k_i ** (-2 / 3) + k_o ** (-2 / 3)) ** -1.5, rel=0.02)
 
 
 def test_6206_stiffness_is_about_1_02e10() -> None:
-    assert br.ball_stiffness(br.get_bearing("6206")) == pytest.approx(1.02e10, rel=0.01)
+    assert hertz.ball_stiffness(br.get_bearing("6206")) == pytest.approx(1.02e10, rel=0.01)
 
 
 def test_exact_ellipticity_solves_the_ellipse_equation() -> None:
-    contact = br.hertz_contact(br.get_bearing("6206"), "inner")
+    contact = hertz.hertz_contact(br.get_bearing("6206"), "inner")
     k = contact.ellipticity
     m = 1 - 1 / k**2
     big_k, big_e = special.ellipk(m), special.ellipe(m)
@@ -245,7 +246,7 @@ def test_the_four_datasheet_numbers_make_a_bearing(tmp_path) -> None:
         br.fault_frequencies(given, 60).as_dict())  # the angle enters the kinematics
     assert b.gamma == pytest.approx(8.407 * math.cos(math.radians(15.17)) / 71.501)
     for race in ("inner", "outer"):
-        assert br.hertz_contact(b, race).stiffness == pytest.approx(
-            br.hertz_contact(given, race).stiffness, rel=1e-12)
-        assert br.hertz_contact(b, race).stiffness == pytest.approx(
+        assert hertz.hertz_contact(b, race).stiffness == pytest.approx(
+            hertz.hertz_contact(given, race).stiffness, rel=1e-12)
+        assert hertz.hertz_contact(b, race).stiffness == pytest.approx(
             hamrock_brewe_stiffness(b, race, 2.08e11, 0.3), rel=0.02)

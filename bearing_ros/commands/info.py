@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..physics.bearing import ball_stiffness, clearance_table, defect_depth, fault_frequencies
+    from ..physics.bearing import clearance_table, defect_depth, fault_frequencies
+    from ..physics.hertz import ball_stiffness
 
     bearing = bearing_from_args(args)
     freqs = fault_frequencies(bearing, args.rpm)

@@ -81,8 +81,8 @@ from typing import Literal
 import numpy as np
 
 from ..limits import LIMITS, Limit, shown
-from .bearing import (Bearing, ball_stiffness, defect_depth, defect_depth_at, fault_frequencies,
-                      get_bearing)
+from .bearing import Bearing, defect_depth, defect_depth_at, fault_frequencies, get_bearing
+from .hertz import ball_stiffness
 
 Condition = Literal["normal", "outer", "inner", "ball"]
 CONDITIONS: tuple[str, ...] = ("normal", "outer", "inner", "ball")
