@@ -374,8 +374,11 @@ def run(args: argparse.Namespace) -> int:
                     print(line, flush=True)
                 patience.check(now)
             recording = recording or any(
-                info.node_name == "recorder"
+                info.node_name == "recorder"  # the node is named as its executable, started above
                 for info in node.get_subscriptions_info_by_topic(VIBRATION_TOPIC))
+            if updates and not recording and now - updates[0][0] > args.timeout_s:
+                raise ValueError(f"the recorder has not subscribed to {VIBRATION_TOPIC} within "
+                                 f"{args.timeout_s:g} s of the monitor's first update")
             for stamp, values in (updates[shown:] if recording else ()):
                 if values.get("baseline", "") != baseline:  # set (or refused: the monitor says)
                     baseline = values.get("baseline", "")
