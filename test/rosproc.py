@@ -235,6 +235,31 @@ class Probe:
                 raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
+    def spin_while_progressing(self, done: Callable[[], bool],
+                               statuses: Callable[[], Sequence[tuple[str, dict, str]]],
+                               stall_s: float, what: str) -> None:
+        """Spin until ``done()`` for as long as the monitor progresses; fail naming ``what`` and
+        the monitor's last status when ``statuses()`` (its statuses so far, in order, as
+        (stale_reason or ``update``, values, message)) showed no progress for ``stall_s``
+        seconds, by the demo's rule (:class:`~bearing_ros.commands.demo.Patience`: a new kind of
+        status, a calibration step, a chunk analysed). A cold calibration takes one to several
+        minutes by the machine's load, and the backlog after it more: no total time fits every
+        load, a calibration that stops progressing is a failure at any."""
+        from bearing_ros.commands.demo import Patience
+
+        patience = Patience(stall_s, time.monotonic())
+        fed = 0
+        while not done():
+            now, seen = time.monotonic(), statuses()
+            for kind, values, message in seen[fed:]:
+                patience.see(now, kind, values, message)
+            fed = len(seen)
+            try:
+                patience.check(now)
+            except ValueError as exc:
+                raise AssertionError(f"waiting for {what}: {exc}") from None
+            self.executor.spin_once(timeout_sec=0.05)
+
     def wait_for_nodes(self, *names: str, timeout: float = 60.0) -> None:
         """Spin until nodes of these fully qualified names (``/simulator``, ``/ns/monitor``) are
         in the graph. From then on SIGINT stops them cleanly; one stopped while still starting

@@ -24,6 +24,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from bearing_ros.analysis.calibration import Baseline
 from bearing_ros.analysis.status import COUNTERS, status_name
+from bearing_ros.commands.demo import PATIENCE_S
 from bearing_ros.io import stream
 from bearing_ros.nodes.common import latched_qos, multiarray_layout, reliable_qos
 
@@ -33,6 +34,9 @@ pytestmark = pytest.mark.ros
 
 SIMULATOR = ("-p", "condition:=normal", "-p", "clearance_um:=10.0", "-p", "seed:=1")
 WINDOW_S = 1.0
+STALL_S = PATIENCE_S
+"""How long the monitor may make no progress (no calibration step, no chunk analysed) while a
+test waits for its first update: the demo's patience (``demo --timeout-s``)."""
 
 
 @dataclass
@@ -89,8 +93,11 @@ def rig(tmp_path_factory):
                "nodes": nodes}
 
 
-def first_status(rig, after: float, timeout: float, what: str, accept) -> tuple:
-    """The first status arriving after ``after`` that ``accept`` takes."""
+def first_status(rig, after: float, timeout: float, what: str, accept, *,
+                 progressing: bool = False) -> tuple:
+    """The first status arriving after ``after`` that ``accept`` takes; ``progressing``: waited
+    for as long as the monitor progresses, ``timeout`` the longest it may not
+    (:meth:`~rosproc.Probe.spin_while_progressing`)."""
     seen = rig["seen"]
     found = []
 
@@ -98,7 +105,12 @@ def first_status(rig, after: float, timeout: float, what: str, accept) -> tuple:
         found[:] = [s for s in seen.since(after) if accept(s)]
         return bool(found)
 
-    rig["probe"].spin_until(done, timeout, what)
+    if progressing:
+        rig["probe"].spin_while_progressing(
+            done, lambda: [(s[3].get("stale_reason", "update"), s[3], s[2])
+                           for s in seen.since(after)], timeout, what)
+    else:
+        rig["probe"].spin_until(done, timeout, what)
     return found[0]
 
 
@@ -123,10 +135,11 @@ def restart(rig) -> Restart:
     probe, procs, nodes = rig["probe"], rig["procs"], rig["nodes"]
     start = time.monotonic()
     procs["simulator"] = nodes.start("simulator", *SIMULATOR)
-    # the first judgement waits for the calibration of this operating point
-    first_status(rig, start, 400, "an update within 1 s of its data",
+    # the first judgement waits for the calibration of this operating point (two banks on a
+    # cold cache: 1-5 min by the load) and the backlog after it: as long as they progress
+    first_status(rig, start, STALL_S, "an update within 1 s of its data",
                  lambda s: s[1] != DiagnosticStatus.STALE
-                 and float(s[3].get("latency_ms", "inf")) < 1000)
+                 and float(s[3].get("latency_ms", "inf")) < 1000, progressing=True)
     probe.spin_for(3.0)  # updates of the first run, for the replay to compare
     procs["simulator"].stop(signal.SIGKILL)
     killed = time.monotonic()

@@ -29,6 +29,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64MultiArray, String
 
 from bearing_ros.analysis.status import status_name
+from bearing_ros.commands.demo import PATIENCE_S
 from bearing_ros.io import mcap as mcap_io
 from bearing_ros.io import stream
 from bearing_ros.io.stream import StreamMeta, parse_chunk
@@ -49,6 +50,7 @@ class Observed:
 
     chunks: list = field(default_factory=list)        # (sequence, first_sample, n, arrival)
     health: list = field(default_factory=list)        # (monotonic time, values dict, level)
+    statuses: list = field(default_factory=list)      # every one: (kind, values, message)
     metas: list = field(default_factory=list)
 
 
@@ -63,9 +65,12 @@ def watch(probe: Probe, observed: Observed, monitor: str = status_name("/monitor
 
     def on_diag(msg: DiagnosticArray) -> None:
         for s in msg.status:
-            if s.name == monitor and s.level != DiagnosticStatus.STALE:
-                observed.health.append((time.monotonic(), {k.key: k.value for k in s.values},
-                                        s.level))
+            if s.name != monitor:
+                continue
+            values = {k.key: k.value for k in s.values}
+            observed.statuses.append((values.get("stale_reason", "update"), values, s.message))
+            if s.level != DiagnosticStatus.STALE:
+                observed.health.append((time.monotonic(), values, s.level))
 
     probe.node.create_subscription(Float64MultiArray, "/vibration", on_chunk, reliable_qos(50))
     probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, reliable_qos(50))
@@ -91,12 +96,22 @@ class Live:
     """Malformed chunks the probe published on /vibration so far."""
 
     def health(self, count: int, timeout: float, what: str,
-               accept: Callable[[dict], bool] = lambda values: True) -> list[dict]:
-        """The health values of the updates ``accept`` takes, once there are ``count``."""
+               accept: Callable[[dict], bool] = lambda values: True, *,
+               progressing: bool = False) -> list[dict]:
+        """The health values of the updates ``accept`` takes, once there are ``count``;
+        ``progressing``: waited for as long as the monitor progresses, ``timeout`` the longest
+        it may not (:meth:`~rosproc.Probe.spin_while_progressing`: a first calibration)."""
         def taken() -> list[dict]:
             return [v for _, v, _ in self.observed.health if accept(v)]
 
-        self.probe.spin_until(lambda: len(taken()) >= count, timeout, what)
+        def enough() -> bool:
+            return len(taken()) >= count
+
+        if progressing:
+            self.probe.spin_while_progressing(enough, lambda: self.observed.statuses, timeout,
+                                              what)
+        else:
+            self.probe.spin_until(enough, timeout, what)
         return taken()
 
     def recorders_running(self) -> int:
@@ -138,9 +153,10 @@ class Change:
 @pytest.fixture(scope="module")
 def clearance_change(live: Live) -> Change:
     """A change through SetParameters (the param CLI, an integer converted), made once."""
-    # the first updates wait for the calibration; from then on the monitor keeps up
-    before = live.health(8, 180, "the monitor to keep up",
-                         lambda v: float(v["latency_ms"]) < 1000)[-8:]
+    # the first updates wait for the calibration and its backlog; from then on the monitor
+    # keeps up
+    before = live.health(8, PATIENCE_S, "the monitor to keep up",
+                         lambda v: float(v["latency_ms"]) < 1000, progressing=True)[-8:]
     cli = run_cli("param", "set", "simulator", "clearance_um", str(int(CHANGED_UM)))
     assert cli.returncode == 0, cli.stderr
     metas = live.observed.metas
@@ -233,7 +249,7 @@ def test_bad_values_are_refused_and_the_stream_goes_on(live: Live) -> None:
 def test_health_as_numeric_topics(live: Live) -> None:
     """The indicators and the envelope spectrum, for plotting, next to /diagnostics."""
     probe = live.probe
-    live.health(1, 180, "a first health update")
+    live.health(1, PATIENCE_S, "a first health update", progressing=True)
     got: dict[str, Float64MultiArray] = {}
     for topic in ("/health/indicators", "/health/envelope"):
         probe.node.create_subscription(Float64MultiArray, topic,
@@ -256,7 +272,8 @@ def test_health_as_numeric_topics(live: Live) -> None:
 def test_malformed_chunks_are_counted_and_skipped(live: Live) -> None:
     probe = live.probe
     # once the monitor keeps up (after a slow calibration it works through a backlog first)
-    live.health(1, 300, "the monitor to keep up", lambda v: float(v["latency_ms"]) < 1000)
+    live.health(1, PATIENCE_S, "the monitor to keep up",
+                lambda v: float(v["latency_ms"]) < 1000, progressing=True)
     # the stream's QoS: a recorder that asked for transient local (every publisher offered it
     # when it subscribed) matches no volatile publisher
     bad = probe.node.create_publisher(Float64MultiArray, "/vibration", stream_qos())
