@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, Float64MultiArray
 
 from bearing_ros.analysis.status import status_name
+from bearing_ros.commands.demo import PATIENCE_S
 from bearing_ros.nodes.common import (HEALTH_LEVEL_TOPIC, HEALTH_SCALARS, health_topic,
                                       reliable_qos)
 
@@ -28,6 +29,7 @@ def test_scalar_topics_carry_each_update_and_the_set_clearance(tmp_path) -> None
     got: dict[str, list[float]] = {name: [] for name in (*HEALTH_SCALARS, "level", "set")}
     indicators: list[dict[str, float]] = []
     levels: list[int] = []
+    statuses: list[tuple[str, dict, str]] = []  # the monitor's: (kind, values, message)
 
     def keep(key: str):
         return lambda msg: got[key].append(msg.data)
@@ -36,7 +38,11 @@ def test_scalar_topics_carry_each_update_and_the_set_clearance(tmp_path) -> None
         indicators.append(dict(zip(msg.layout.dim[0].label.split(","), msg.data)))
 
     def on_status(msg: DiagnosticArray) -> None:
-        levels.extend(ord(s.level) for s in msg.status if s.name == status_name("/monitor"))
+        for s in msg.status:
+            if s.name == status_name("/monitor"):
+                levels.append(ord(s.level))
+                values = {kv.key: kv.value for kv in s.values}
+                statuses.append((values.get("stale_reason", "update"), values, s.message))
 
     for name in HEALTH_SCALARS:
         probe.node.create_subscription(Float64, "/" + health_topic(name), keep(name),
@@ -52,8 +58,10 @@ def test_scalar_topics_carry_each_update_and_the_set_clearance(tmp_path) -> None
                          "-p", "seed:=3", "-p", f"clearance_um:={START_UM}", log_dir=tmp_path),
              NodeProcess("monitor", log_dir=tmp_path)]
     try:
-        probe.spin_until(lambda: len(indicators) >= 12 and all(
-            len(got[n]) >= 12 for n in HEALTH_SCALARS), 240, "a dozen health updates")
+        # the first updates wait for the monitor's calibration: as long as it progresses
+        probe.spin_while_progressing(lambda: len(indicators) >= 12 and all(
+            len(got[n]) >= 12 for n in HEALTH_SCALARS), lambda: statuses, PATIENCE_S,
+            "a dozen health updates")
         assert got["set"] and set(got["set"]) == {START_UM}
         result = probe.set_parameter("/simulator", "clearance_um", Parameter.Type.INTEGER,
                                      int(CHANGED_UM))  # as ros2 param set sends "35"
