@@ -47,13 +47,13 @@ def test_the_first_demo_on_a_fresh_home_succeeds_under_load(tmp_path: Path) -> N
     out = demo.stdout + demo.stderr
     assert demo.returncode == 0, out
     assert TRACEBACK not in out, out
-    assert "demo: monitor: calibrating normal curves for 6206 at 1500 rpm" in demo.stdout, out
+    assert "demo: monitor: calibrating normal bank for 6206 at 1500 rpm" in demo.stdout, out
     lines = demo.stdout.splitlines()
     change = next(i for i, line in enumerate(lines) if line.startswith("demo: >>> clearance_um "
                                                                         "20 -> 60 um"))
     health = [line for line in lines[change:]
               if len(line.split()) > 2 and line.split()[-2] in ("OK", "WARN", "ERROR")]
     assert health, out  # the monitor still updating after the change
-    curves = list((home / ".cache" / "bearing_ros" / "calibration").glob("*.npz"))
-    assert len(curves) >= 2, curves  # made here: the cache was empty
-    print(f"fresh demo under load: {took:.0f} s, {len(curves)} curves made")
+    banks = list((home / ".cache" / "bearing_ros" / "calibration").glob("*.npz"))
+    assert len(banks) >= 2, banks  # made here: the cache was empty
+    print(f"fresh demo under load: {took:.0f} s, {len(banks)} banks made")

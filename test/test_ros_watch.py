@@ -20,6 +20,7 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
+from bearing_ros.analysis.calibration import CalibrationSettings
 from bearing_ros.analysis.status import status_name
 from bearing_ros.commands.demo import BACKLOG_LATENCY_S
 from bearing_ros.nodes.common import reliable_qos
@@ -140,7 +141,7 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
     first = shown[min(shown, key=int)][1]
     assert f"{NAMESPACE}/monitor  " in first and " rpm, latency " in first, first
     texts = [line for _, line in lines.lines]
-    assert any(f"{NAMESPACE}/monitor  STALE  calibrating normal curves for 6206" in t
+    assert any(f"{NAMESPACE}/monitor  STALE  calibrating normal bank for 6206" in t
                for t in texts), texts[:20]
     # on a terminal: rows redrawn in place
     raw = screen.raw.decode(errors="replace")
@@ -149,5 +150,8 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
     # the monitor's own console
     log = monitor.output()
     assert f"monitoring {NAMESPACE}/vibration" in log, log
-    assert "calibrating normal curves for 6206 at 1500 rpm, 1600 N: curve 1 of 1" in log, log
+    settings = CalibrationSettings()  # the monitor's: a bank is its draws x clearance nodes
+    records = settings.draws * len(settings.clearances_um)
+    assert re.search(r"calibrating normal bank for 6206 at 1500 rpm, 1600 N: \d+ of "
+                     f"{records} records", log), log
     assert "calibrated in " in log and "health none yet -> " in log, log
