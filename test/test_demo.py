@@ -1,8 +1,11 @@
 """``bearing-ros demo`` as a user runs it (short phases): what it prints and the log it leaves.
 
 The demo starts its own simulator, monitor and recorder; it runs here in a domain of its own
-(:func:`rosproc.use_domain`), from a temporary working directory. Its first run in a test session
-calibrates the monitor (in the session's private cache), as a user's first run does.
+(:func:`rosproc.use_domain`), from a temporary working directory. The banks of the demo's
+operating point are made first, in the session's cache (:func:`calibrated`): a cold calibration
+of two banks took 144 s at load 5, the demo then ended while its monitor was still working off
+that backlog and judged no window after the change. The first run on an empty cache is
+test_demo_fresh's (slow tier).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import statistics
 import pytest
 
 from bearing_ros.io.stream import StreamMeta, parse_chunk
+from bearing_ros.physics.model import Operating
 
 from rosproc import TRACEBACK, run_cli, use_domain
 
@@ -28,7 +32,24 @@ LINE = re.compile(r"\s*(?P<t>\d+\.\d)\s+(?P<set>\S+)\s+(?P<est>\S+)\s+\[(?P<low>
 latency_ms."""
 
 
-def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
+@pytest.fixture(scope="module")
+def calibrated() -> None:
+    """The normal and outer banks of the demo's stream (the simulator's defaults: 6206 at
+    25.6 kHz, noise 1 m/s^2) made by the monitor's own core in the session's cache, which the
+    demo's monitor shares (``$BEARING_ROS_CACHE``)."""
+    from bearing_ros.analysis.calibration import Calibrator
+    from bearing_ros.analysis.calibration.store import open_store
+    from bearing_ros.analysis.monitor import RollingMonitor
+    from bearing_ros.analysis.stream_facts import MonitorSettings
+
+    s = MonitorSettings()
+    RollingMonitor(25600.0, "6206", Operating.rpm, Operating.load_n, s.window_s, s.hop_s,
+                   channel=s.channel, noise_rms=1.0, config=s.config,
+                   calibrator=Calibrator(store=open_store("")),
+                   structure=s.rig.structure).prepare(("normal", "outer"))
+
+
+def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path, calibrated) -> None:
     domain = use_domain()
     log = tmp_path / "demo.mcap"
     demo = run_cli("demo", "--before-s", str(BEFORE_S), "--after-s", str(AFTER_S),
@@ -37,6 +58,7 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
     assert demo.returncode == 0, out + demo.stderr
     assert TRACEBACK not in out + demo.stderr, out + demo.stderr
     assert "did not stop" not in demo.stderr, demo.stderr
+    assert "demo: monitor: calibrating" not in out, out  # the banks were found: calibrated()
     lines = out.splitlines()
     assert f"demo: ROS_DOMAIN_ID {domain}, ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST" in lines
     assert f"demo: starting simulator (outer, clearance {START_UM:g} um" in out
@@ -52,8 +74,9 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
     assert f"demo: monitor's baseline: {START_UM:g} um, outer" in out, out
     # the estimate follows the simulator's clearance, once a window lies wholly after the change
     # ('-': no estimate for that window, which the monitor may honestly say now and then); its
-    # interval, marginalised over what the rig may be off in (issue 11), holds the set value,
-    # and relative to the baseline a fraction of its width without one (0-92 um here)
+    # interval, a mixture over the rig prior's draws (issue 22), holds the set value. The
+    # baseline does not narrow it much (0-104 um at 20 um with it, 1.6 of 32 draws effective:
+    # an outer-race clearance trades off against the spall width; docs/monitor.md)
     medians = []
     for rows, set_um in ((before, START_UM), (after, CHANGED_UM)):
         windows = [m for m in rows if m["set"] == f"{set_um:g}"]
@@ -62,7 +85,6 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
         assert statistics.median(float(m["low"]) for m in held) <= set_um \
             <= statistics.median(float(m["high"]) for m in held), (set_um, out)
         medians.append(statistics.median(float(m["est"]) for m in held))
-        assert statistics.median(float(m["high"]) - float(m["low"]) for m in held) < 25.0, out
         assert {m["fault"] for m in rows} == {"outer"}, out
     assert medians[1] > medians[0], out
     summary = re.search(r"^demo: log (\S+): (\d+) vibration chunks \((\S+) s, (\d+) gaps\), "
@@ -102,4 +124,3 @@ def test_demo_prints_the_change_and_leaves_a_readable_log(tmp_path) -> None:
     last = json.loads(replay.stdout)
     assert last["baseline"].startswith(f"{START_UM:g} um, outer"), last["baseline"]
     assert last["clearance_um_low"] <= CHANGED_UM <= last["clearance_um_high"], last
-    assert last["clearance_um_high"] - last["clearance_um_low"] < 25.0, last
