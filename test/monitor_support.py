@@ -1,42 +1,62 @@
-"""Shared helpers of the monitor tests: one small calibration and cached simulated records.
+"""Shared helpers of the monitor tests: the calibrations and cached simulated records.
 
-The curves of the default settings take minutes to simulate; these tests use a coarser grid
-(10 um steps, three windows per clearance), made once per test session and kept in memory only
-(nothing is written to the user's cache).
+Records at the default calibration's sensor (25.6 kHz, noise 1 m/s^2, the paper's rig) are
+judged by banks of the default settings (:func:`small_calibrator`), simulated once per point and
+condition in the test session's cache (``$BEARING_ROS_CACHE``, a session temp directory: shared
+with the node processes the ROS tests start, never the user's); a test that asks only for the
+fault call or whether any clearance fits takes a coarse bank (:func:`coarse_calibrator`: 8 draws,
+20 um nodes, in memory only).
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
-
 import numpy as np
 
 from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator
+from bearing_ros.analysis.calibration.store import open_store
 from bearing_ros.physics.model import Operating, make_model
 
 FS = 25600.0
 RPM, LOAD_N = Operating.rpm, Operating.load_n
-NOISE_RMS = 0.5
-SETTINGS = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 121, 10)),
-                               windows=3, seed=4242,
-                               width_offsets_mm=(-0.4, -0.2, -0.1, 0.0, 0.1, 0.2, 0.4))
+NOISE_RMS = 1.0
+"""The default calibration's sensor noise, m/s^2."""
+COARSE = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 141, 20)), draws=8)
+"""A coarse bank for points outside the surface: 8 draws x 8 clearances (about 1/8 of the
+default's cost): for a test that asks for the fault call or whether any clearance fits."""
 
 
 @functools.lru_cache(maxsize=1)
 def small_calibrator() -> Calibrator:
-    return Calibrator(SETTINGS)
-
-
-STATED_WIDTH = replace(SETTINGS, width_offsets_mm=(0.0,))
-"""The small grid with the stated spall width only: for a test that calibrates an operating point
-no other test uses and asks only for the fault call or whether any clearance fits (every width
-searched is a curve more to simulate: 7 s of CPU of the 20 s such a point costs)."""
+    """The default settings, banks kept in the session's cache (see the module docstring)."""
+    return Calibrator(store=open_store(""))
 
 
 @functools.lru_cache(maxsize=1)
-def stated_width_calibrator() -> Calibrator:
-    return Calibrator(STATED_WIDTH)
+def coarse_calibrator() -> Calibrator:
+    return Calibrator(COARSE)
+
+
+@functools.lru_cache(maxsize=1)
+def coarse_surface_calibrator() -> Calibrator:
+    """:data:`COARSE` banks at the default speed x the default load and twice it, normal, outer
+    and inner, as a surface (assembled without Dask): a load between the two is judged without
+    simulating."""
+    from dataclasses import replace
+
+    from bearing_ros.analysis.calibration import OperatingPoint, Surface
+    from bearing_ros.analysis.calibration.build import surface_meta
+    from bearing_ros.physics.bearing import get_bearing
+
+    point = OperatingPoint(get_bearing("6206"), RPM, LOAD_N, FS, noise_rms=NOISE_RMS)
+    loads, conditions = (LOAD_N, 2 * LOAD_N), ("normal", "outer", "inner")
+    maker = coarse_calibrator()
+    banks = {(0, j, q): maker.bank(replace(point, load_n=load), condition)
+             for j, load in enumerate(loads) for q, condition in enumerate(conditions)}
+    surface = Surface.from_banks([RPM], loads, conditions, banks,
+                                 COARSE.rig_draws(point.structure),
+                                 surface_meta(point, COARSE, [RPM], loads, conditions))
+    return Calibrator(COARSE, surface=surface)
 
 
 @functools.lru_cache(maxsize=None)

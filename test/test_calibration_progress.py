@@ -2,7 +2,7 @@
 (issue 24: the demo gave up after 180 s on "busy for 89.6 s, a new operating point is calibrated
 first", with no progress to wait on; an aborted calibration left only a lock file).
 
-A calibration of few clearances, windows and widths (seconds, not minutes)."""
+A calibration of few clearances and rig draws (seconds, not minutes)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator, NUISANCES
+from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator
 from bearing_ros.analysis.calibration.settings import OperatingPoint
 from bearing_ros.analysis.calibration.store import DiskStore
 from bearing_ros.analysis.stream_facts import MonitorSettings, StreamFacts
@@ -26,9 +26,8 @@ from bearing_ros.physics.bearing import get_bearing
 
 from monitor_support import FS, simulated
 
-TINY = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 121, 20)), windows=2,
-                           nuisances=NUISANCES[:1], width_offsets_mm=(-0.2, 0.0, 0.2))
-"""7 clearances, 2 windows, one nuisance (2 stepped runs), 3 spall widths."""
+TINY = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 121, 20)), draws=8)
+"""7 clearances x 8 rig draws: 56 records per bank."""
 POINT = OperatingPoint(get_bearing("6206"), 1500.0, 1600.0, FS, noise_rms=0.5)
 N = 2560
 
@@ -57,17 +56,16 @@ def test_a_calibrating_monitor_reports_its_progress() -> None:
     finally:
         done.set()
         watcher.join()
-    assert updates and calibrator.simulations == 1 + 3  # normal; outer's three widths
+    assert updates and calibrator.simulations >= 2  # normal, outer (and what else it asks)
     calibrating = [s for s in statuses if s.values.get("stale_reason") == "calibrating"]
     assert calibrating, {s.values.get("stale_reason") for s in statuses}
     first = calibrating[0]
     assert first.level == "STALE" and first.key == ("STALE", "calibrating")
-    assert first.message.startswith("calibrating normal curves for 6206 at 1500 rpm, 1600 N: "
-                                    "curve 1 of 1"), first.message
+    assert first.message.startswith("calibrating normal bank for 6206 at 1500 rpm, 1600 N: "
+                                    "0 of 56 records"), first.message
     outer = [s for s in calibrating if s.values["calibrating"].startswith("outer")]
-    assert outer and {s.values["calibration_curves_needed"] for s in outer} == {"3"}
-    assert "curve 3 of 3" in outer[-1].message
-    for kind in ("normal", "outer"):  # the fraction only grows, within each surface
+    assert outer and {s.values["calibration_records"] for s in outer} == {"56"}
+    for kind in ("normal", "outer"):  # the fraction only grows, within each bank
         fractions = [float(s.values["calibration_progress"]) for s in calibrating
                      if s.values["calibrating"].startswith(kind)]
         assert fractions == sorted(fractions) and len(set(fractions)) > 2, (kind, fractions)
@@ -79,13 +77,15 @@ import sys
 from bearing_ros.analysis.calibration import Calibrator
 from bearing_ros.analysis.calibration.store import DiskStore
 from test_calibration_progress import POINT, TINY
-Calibrator(TINY, DiskStore(sys.argv[1])).surface(POINT, "outer")
+calibrator = Calibrator(TINY, DiskStore(sys.argv[1]))
+for condition in ("normal", "outer", "inner"):
+    calibrator.bank(POINT, condition)
 """
 
 
-def test_an_aborted_calibration_keeps_the_curves_it_finished(tmp_path) -> None:
-    """The curves made before SIGKILL stay in the cache; the one under way leaves its lock
-    file, which blocks nobody: the next calibrator makes only the curves missing."""
+def test_an_aborted_calibration_keeps_the_banks_it_finished(tmp_path) -> None:
+    """The banks made before SIGKILL stay in the cache; the one under way leaves its lock
+    file, which blocks nobody: the next calibrator makes only the banks missing."""
     store = DiskStore(tmp_path)
     folder = tmp_path / "calibration"
     child = subprocess.Popen([sys.executable, "-c", ABORT, str(tmp_path)],
@@ -104,7 +104,8 @@ def test_an_aborted_calibration_keeps_the_curves_it_finished(tmp_path) -> None:
     assert 1 <= finished < 3 and list(folder.glob("*.lock"))
     calibrator = Calibrator(TINY, store)
     started = time.monotonic()
-    calibrator.surface(POINT, "outer")
+    for condition in ("normal", "outer", "inner"):
+        calibrator.bank(POINT, condition)
     assert calibrator.simulations == 3 - finished  # none made again
     assert len(list(folder.glob("*.npz"))) == 3
     assert time.monotonic() - started < 300

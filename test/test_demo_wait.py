@@ -11,10 +11,10 @@ from bearing_ros.commands.demo import Patience
 
 
 def calibrating(done: int, fraction: float) -> tuple[str, dict[str, str], str]:
-    values = {"stale_reason": "calibrating", "calibration_curves_done": str(done),
+    values = {"stale_reason": "calibrating", "calibration_records_done": str(done),
               "calibration_progress": f"{fraction:.4f}", "chunks": "3"}
-    return "calibrating", values, (f"calibrating outer curves for 6206 at 1500 rpm, 1600 N: "
-                                   f"curve {done + 1} of 10 ({fraction:.0%})")
+    return "calibrating", values, (f"calibrating outer bank for 6206 at 1500 rpm, 1600 N: "
+                                   f"{done * 64} of 512 records ({fraction:.0%})")
 
 
 def test_a_calibration_that_progresses_is_waited_for_however_long() -> None:
@@ -35,7 +35,8 @@ def test_nothing_progressing_gives_up_saying_what_was_running() -> None:
         patience.check(70.5)
     text = str(info.value)
     assert text.startswith("the monitor made no progress for 60 s; its last status: "
-                           "calibrating outer curves for 6206 at 1500 rpm, 1600 N: curve 3 of 10")
+                           "calibrating outer bank for 6206 at 1500 rpm, 1600 N: 128 of 512 "
+                           "records")
     assert "--timeout-s" in text
 
 

@@ -8,8 +8,8 @@ from bearing_ros.commands.watch import SILENT_S, Monitors, matches, node_of, row
 UPDATE = {"fault": "outer", "fault_confidence": "0.981", "clearance_um": "21.34",
           "clearance_um_low": "15.2", "clearance_um_high": "27.9", "iso_class": "CN",
           "shaft_hz_measured": "25.06", "rpm": "1500.0", "latency_ms": "12.4", "updates": "7.0"}
-CALIBRATING = {"stale_reason": "calibrating", "calibrating": "outer curves for 6206 at 1500 rpm",
-               "calibration_curves_done": "2", "calibration_progress": "0.3"}
+CALIBRATING = {"stale_reason": "calibrating", "calibrating": "outer bank for 6206 at 1500 rpm",
+               "calibration_records_done": "2", "calibration_progress": "0.3"}
 
 
 def test_names_and_targets() -> None:
@@ -24,8 +24,8 @@ def test_a_row_holds_what_a_user_looks_for() -> None:
                                         "latency 12 ms, update 7")
     no_estimate = dict(UPDATE, clearance_um="nan")
     assert "no clearance estimate" in row("WARN", "", no_estimate)
-    assert row("STALE", "calibrating outer curves ...: curve 3 of 9", CALIBRATING) == \
-        "STALE  calibrating outer curves ...: curve 3 of 9"
+    assert row("STALE", "calibrating outer bank ...: 128 of 512 records", CALIBRATING) == \
+        "STALE  calibrating outer bank ...: 128 of 512 records"
 
 
 def test_lines_come_per_update_not_per_heartbeat() -> None:
@@ -33,11 +33,11 @@ def test_lines_come_per_update_not_per_heartbeat() -> None:
     name = "/pair1/monitor: bearing health"
     assert monitors.take("/pair2/monitor: bearing health", "OK", "", UPDATE, 0.0) is None
     assert monitors.take("/pair1/simulator", "OK", "streaming", {}, 0.0) is None
-    first = monitors.take(name, "STALE", "calibrating ... curve 3 of 9", CALIBRATING, 0.0)
-    assert first.endswith("/pair1/monitor  STALE  calibrating ... curve 3 of 9")
+    first = monitors.take(name, "STALE", "calibrating ... 128 of 512 records", CALIBRATING, 0.0)
+    assert first.endswith("/pair1/monitor  STALE  calibrating ... 128 of 512 records")
     assert monitors.take(name, "STALE", "calibrating ... 41 s", CALIBRATING, 1.0) is None
-    step = dict(CALIBRATING, calibration_curves_done="3")
-    assert monitors.take(name, "STALE", "calibrating ... curve 4 of 9", step, 2.0)
+    step = dict(CALIBRATING, calibration_records_done="3")
+    assert monitors.take(name, "STALE", "calibrating ... 192 of 512 records", step, 2.0)
     assert "update 7" in monitors.take(name, "ERROR", "", UPDATE, 3.0)
     assert monitors.take(name, "ERROR", "", UPDATE, 4.0) is None  # the heartbeat's repeat
     assert "update 8" in monitors.take(name, "ERROR", "", dict(UPDATE, updates="8.0"), 4.5)

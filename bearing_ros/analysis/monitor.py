@@ -22,6 +22,7 @@ from ..physics.model import Operating, Structure
 from .diagnostics import Analysis
 from .diagnostics_config import DiagnosticsConfig
 from .calibration import Baseline, Calibrator, OperatingPoint
+from .calibration.rate import RateMatch
 from .estimator import HealthReport, assess, check_baseline_clearance, fit_baseline
 from .rolling import RollingAnalyzer
 
@@ -55,8 +56,8 @@ class RollingMonitor:
         noise_rms: sensor noise, m/s^2, simulated into the calibration.
         defect_width_mm, defect_depth_mm: assumed spall size for the fault curves.
         config: analysis settings.
-        calibrator: curve source (default: a memory-only :class:`~bearing_ros.analysis.
-            calibration.Calibrator` of this monitor's own).
+        calibrator: mixture source (default: a :class:`~bearing_ros.analysis.calibration.
+            Calibrator` of this monitor's own, with a memory store and no surface).
         structure: the rig the curves assume.
         use_model: False for the fault lines alone (see :func:`assess`).
 
@@ -83,12 +84,15 @@ class RollingMonitor:
         self.use_model = use_model
         self.analyzer = RollingAnalyzer(fs_hz, self.bearing, rpm, window_s=window_s,
                                         hop_s=hop_s, config=config)
+        self.analyzer.keep_windows = True  # a stream faster than the surface: resampled
         self.calibrator = Calibrator() if calibrator is None else calibrator
         self._point = OperatingPoint(self.bearing, rpm, load_n, fs_hz, defect_width_mm,
                                      defect_depth_mm, noise_rms, channel, window_s,
                                      structure, config=self.analyzer.config)
         self.baseline: Baseline | None = None
         self._mark: tuple[float, float, str] | None = None
+        self._changed_at = 0  # stream index of the last change of operating point
+        self._match: tuple[OperatingPoint | None, RateMatch | None] = (None, None)
 
     def mark_baseline(self, clearance_um: float, clearance_sd_um: float = 0.0,
                       source: str = "") -> None:
@@ -121,8 +125,11 @@ class RollingMonitor:
     def set_operating(self, **changes: float) -> None:
         """Change ``rpm``, ``load_n``, ``noise_rms``, ``defect_width_mm`` or ``defect_depth_mm``.
 
-        A new speed restarts the window; the others apply from the next report. Raises
-        :class:`ValueError` (and changes nothing) for an unknown name or a bad value.
+        A new speed restarts the window; the others apply at once, and the windows that still
+        hold samples from before the change get no clearance (they hold two operating points):
+        the first window wholly after it is judged at the new point, from the surface when it
+        covers the point (no calibration, no gap). Raises :class:`ValueError` (and changes
+        nothing) for an unknown name or a bad value.
         """
         allowed = {"rpm", "load_n", "noise_rms", "defect_width_mm", "defect_depth_mm"}
         unknown = set(changes) - allowed
@@ -131,12 +138,16 @@ class RollingMonitor:
                              f"changeable: {', '.join(sorted(allowed))}")
         point = replace(self._point, **{k: float(v) for k, v in changes.items()})
         self.analyzer.set_speed(point.rpm)
+        if point != self._point:
+            self._changed_at = self.analyzer.position
         self._point = point
 
     def prepare(self, conditions: Sequence[str] = ("normal", "outer", "inner")) -> None:
-        """Make the curves of the current point now (they are otherwise made on first need)."""
+        """Make the mixtures of the current point now (they are otherwise made on first need)."""
         for condition in conditions:
-            self.calibrator.surface(self._point, condition)
+            self.calibrator.mixture(self._point, condition)
+            if condition in ("normal", "outer"):  # the varying-compliance check's
+                self.calibrator.mixture(self._point, condition, gain_free=True)
 
     def push(self, samples: np.ndarray, *, first_sample: int | None = None,
              fs_hz: float | None = None, shaft_hz: np.ndarray | None = None
@@ -149,19 +160,38 @@ class RollingMonitor:
         if fs_hz is not None and fs_hz != self._point.fs_hz:
             self._point = replace(self._point, fs_hz=float(fs_hz), config=self.analyzer.config)
         out = Reports()
-        for a in analyses:
+        window = self.analyzer.window_samples
+        windows, self.analyzer.windows = self.analyzer.windows, []
+        match = self._rate_match() if self.use_model else None
+        for a, samples in zip(analyses, windows):
             mark, self._mark = self._mark, None
-            report = assess(a, self._point, self.calibrator, end_sample=a.end_sample,
-                            use_model=self.use_model, baseline=None if mark else self.baseline)
+            vector = None if match is None else match.vector(samples)
+            report = assess(a, self._point if match is None else match.point, self.calibrator,
+                            vector,
+                            end_sample=a.end_sample, use_model=self.use_model,
+                            baseline=None if mark else self.baseline,
+                            straddles=a.end_sample - window < self._changed_at)
             out.reports.append(report if mark is None
-                               else self._take_baseline(a, report, *mark, out))
+                               else self._take_baseline(
+                                   a, report, *mark, out,
+                                   None if match is None else (match.point, vector)))
         return out
 
+    def _rate_match(self) -> RateMatch | None:
+        """The point's :class:`~bearing_ros.analysis.calibration.rate.RateMatch` (a stream
+        faster than the surface), remembered while the point holds."""
+        if self._match[0] != self._point:
+            self._match = (self._point, self.calibrator.rate_match(self._point))
+        return self._match[1]
+
     def _take_baseline(self, analysis: Analysis, report: HealthReport, clearance_um: float,
-                       clearance_sd_um: float, source: str, out: Reports) -> HealthReport:
+                       clearance_sd_um: float, source: str, out: Reports,
+                       matched: tuple[OperatingPoint, np.ndarray] | None = None
+                       ) -> HealthReport:
+        point, features = matched or (self._point, analysis.features)
         try:
-            self.baseline = fit_baseline(report, analysis.features, self._point,
-                                         self.calibrator, clearance_um, clearance_sd_um)
+            self.baseline = fit_baseline(report, features, point, self.calibrator,
+                                         clearance_um, clearance_sd_um)
         except ValueError as exc:
             line = f"baseline refused, the one in force kept: {exc}"
             out.notices.append(line)

@@ -63,6 +63,10 @@ class RollingAnalyzer:
         self._base_config = config
         self.gaps = 0
         """Resets caused by a gap in ``first_sample`` or a new sample rate."""
+        self.keep_windows = False
+        """Keep each analysed window's samples in :attr:`windows` (in the order of the
+        analyses returned), for a caller that needs them (a clearance at another rate)."""
+        self.windows: list[np.ndarray] = []
         self.skipped = 0
         """Windows that gave no analysis (constant samples, e.g. a dead sensor)."""
         fault_frequencies(bearing, rpm)  # validates the speed
@@ -112,6 +116,12 @@ class RollingAnalyzer:
         self._next_index: int | None = None  # stream index the next pushed sample must have
         self._position = 0        # stream index one past the newest sample in the buffer
         self._wide: tuple[Shaft, int] | None = None  # the last wide search and its end sample
+
+    @property
+    def position(self) -> int:
+        """Stream index one past the newest sample taken in (the pending part of a hop
+        included)."""
+        return self._position + self._pending.size
 
     def set_speed(self, rpm: float) -> None:
         """A new nominal speed: the window restarts (lines of two speeds would smear)."""
@@ -211,12 +221,13 @@ class RollingAnalyzer:
             power += b.inner_power + b.cross_power
             count += b.inner_count + b.cross_count
         spectrum = spectrum_from_power(power, count, seg, self.fs_hz)
+        window = self._buffer.copy()
         try:
             known = bool(np.all(self._speed > 0))  # (NaN compares False)
             wide = self._wide
             if wide is not None and self._position - wide[1] >= WIDE_REUSE_S * self.fs_hz:
                 wide = None
-            result = analyze(self._buffer.copy(), self.fs_hz, self.bearing, self.rpm,
+            result = analyze(window, self.fs_hz, self.bearing, self.rpm,
                              self.config, moments=moments, spectrum=spectrum,
                              shaft_hz=self._speed.copy() if known else None,
                              wide=None if wide is None else wide[0])
@@ -225,4 +236,6 @@ class RollingAnalyzer:
             return None
         if wide is None and not known and not result.shaft.found:  # it searched: keep it
             self._wide = (result.shaft, self._position)
+        if self.keep_windows:
+            self.windows.append(window)
         return replace(result, end_sample=self._position)

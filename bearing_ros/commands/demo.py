@@ -152,7 +152,7 @@ class WaitingLines:
 
 class Patience:
     """Whether the monitor still makes progress before its first update (the demo waits as long
-    as it does): a new kind of status, a calibration step (``calibration_progress``, curves
+    as it does): a new kind of status, a calibration step (``calibration_progress``, records
     done), a chunk analysed (``chunks``). A message that only counts seconds is no progress.
 
     Args:
@@ -168,7 +168,7 @@ class Patience:
 
     def see(self, now: float, kind: str, values: dict[str, str], message: str) -> None:
         """A STALE status of the monitor at ``now``."""
-        token = (kind, *(values.get(k, "") for k in ("calibrating", "calibration_curves_done",
+        token = (kind, *(values.get(k, "") for k in ("calibrating", "calibration_records_done",
                                                      "calibration_progress", "chunks")))
         if token != self._token:
             self._token, self._since = token, now

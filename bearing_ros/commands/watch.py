@@ -125,7 +125,7 @@ class Monitors:
         if node is None or not matches(node, self.target):
             return None
         token = (level, values.get("updates", ""), values.get("stale_reason", ""),
-                 values.get("calibrating", ""), values.get("calibration_curves_done", ""))
+                 values.get("calibrating", ""), values.get("calibration_records_done", ""))
         old = self.seen.get(node)
         self.seen[node] = Seen(level, message, values, now_s, token)
         if old is not None and old.token == token and now_s - old.at_s <= SILENT_S:

@@ -33,8 +33,9 @@ shared with ``bearing-ros analyze``), and publishes what it gives:
     ``kurtosis``, ``latency_ms``, per update; and ``health/level`` (0 OK, 1 WARN, 2 ERROR, 3
     STALE) with every status: for plots in Foxglove or PlotJuggler (``config/``'s layouts).
 
-The console (ROS's logger) has a line at start, the calibration's progress (each curve, at
-least every :data:`CONSOLE_PROGRESS_S`), its end, and every change of the published level.
+The console (ROS's logger) has a line at start, the calibration's progress (each batch of
+records, at least every :data:`CONSOLE_PROGRESS_S`), its end, and every change of the published
+level.
 
 The stream's facts come from its metadata; the parameters ``fs_hz``, ``bearing`` (or
 ``bearing_file``), ``rpm``,
@@ -75,6 +76,7 @@ from ..analysis.calibration import Baseline, Calibrator
 from ..analysis.estimator import baseline_clearance
 from ..config import config_dir
 from ..analysis.calibration.store import open_store
+from ..analysis.calibration.surface import named_surface
 from ..analysis.status import STALE, Events, Status, Update, status_name
 from ..analysis.stream_facts import MonitorSettings, StreamFacts
 from ..analysis.stream_monitor import StreamMonitor
@@ -93,8 +95,8 @@ from .stream_specs import FS_SPEC, NOISE_SPEC
 HEARTBEAT_S = 1.0
 """Longest time between two statuses, s."""
 CONSOLE_PROGRESS_S = 15.0
-"""While calibrating, the console gets a progress line at every curve done and at least this
-often, s."""
+"""While calibrating, the console gets a progress line at every batch of records and at least
+this often, s."""
 SHUTDOWN_WAIT_S = 2.0
 LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,
           "ERROR": DiagnosticStatus.ERROR, STALE: DiagnosticStatus.STALE}
@@ -138,8 +140,14 @@ PARAMETERS = (
               "start, written when a baseline is set, removed when it is dropped (only a "
               "baseline file: another file or a link there is left alone); '': not kept",
               read_only=True),
+    ParamSpec("surface_file", "",
+              "calibration surface (bearing-ros calibrate): an operating point inside it is "
+              "judged at once, a load or speed change followed without calibrating; '' or "
+              "'none': none, each operating point calibrated on demand (kept in the "
+              "calibration cache)", read_only=True),
     ParamSpec("calibration_cache", "",
-              "directory of the calibration-curve cache shared with other processes; '': "
+              "directory of the cache of calibrations made on demand (points outside the "
+              "surface), shared with other processes; '': "
               f"$BEARING_ROS_CACHE, else ~/.cache/bearing_ros; '{MEMORY_ONLY}': in memory only",
               read_only=True),
 )
@@ -161,7 +169,8 @@ class MonitorNode(Node, StoppableNode):
                                    p["max_chunk_s"], p["hysteresis_updates"],
                                    rig=load_rig_file(p["structure_file"]))
         store = open_store(p["calibration_cache"])
-        self._core = StreamMonitor(settings, Calibrator(store=store),
+        calibrator = Calibrator(store=store, surface=named_surface(p["surface_file"]))
+        self._core = StreamMonitor(settings, calibrator,
                                    fallback=fallback, use_stream_meta=p["use_stream_meta"])
         self._baseline_file = Path(p["baseline_file"]) if p["baseline_file"] else None
         self._kept = self._load_baseline()
@@ -210,7 +219,7 @@ class MonitorNode(Node, StoppableNode):
         self.get_logger().info(
             f"monitoring {self.resolve_topic_name(VIBRATION_TOPIC)} (window "
             f"{settings.window_s:g} s, hop {settings.hop_s:g} s): status '{self._name}' on "
-            f"/diagnostics, health/* topics; calibration curves "
+            f"/diagnostics, health/* topics; calibration banks "
             + (f"cached in {where}" if where else "in memory only"))
 
     # --- the baseline file ------------------------------------------------------------------------
@@ -323,12 +332,12 @@ class MonitorNode(Node, StoppableNode):
             self._send(status.level, status.message, values, status.key)
 
     def _log_calibration(self, status: Status) -> None:
-        """The calibration on the console: its start, each curve done, a line at least every
-        :data:`CONSOLE_PROGRESS_S` (its end: :meth:`_log_update`)."""
+        """The calibration on the console: its start, each batch of records done, a line at
+        least every :data:`CONSOLE_PROGRESS_S` (its end: :meth:`_log_update`)."""
         if status.values.get("stale_reason") != "calibrating":
             return
         now = time.monotonic()
-        step = (status.values["calibrating"], status.values["calibration_curves_done"])
+        step = (status.values["calibrating"], status.values["calibration_records_done"])
         if self._calibrating_since is None:
             self._calibrating_since = now
         if step != self._logged_step or now - self._logged_at >= CONSOLE_PROGRESS_S:

@@ -1,193 +1,183 @@
-"""The :class:`Calibrator`: curves and surfaces on demand, kept in a store.
+"""The :class:`Calibrator`: the mixture a window at an operating point is judged by, from a
+surface or simulated on demand, kept.
 
-A curve is simulated (:func:`~.simulate.make_curve`) the first time its key
-(:func:`~.key.calibration_key`) is asked for and kept in the calibrator's
-:mod:`~.store` (memory, or disk shared between processes) as soon as it is made, so a
-calibration stopped halfway keeps the curves it finished; a :class:`~.surface.Surface` is
-made of the store's curves of a fault's spall widths. While a surface's curves are simulated,
-:attr:`Calibrator.progress` says how far it is (:class:`CalibrationProgress`), for a status.
+A point inside the calibrator's :class:`~.surface.Surface` (one ``bearing-ros calibrate`` built
+ahead, when given) is judged at once from the surface's nodes; any other point gets its own bank
+per condition (:func:`~.bank.simulate_node`, about 25 CPU s per condition), kept in the
+calibrator's :mod:`~.store` under :func:`~.key.calibration_key` as soon as it is made (an
+interrupted calibration keeps the conditions it finished). While a bank is simulated,
+:attr:`Calibrator.progress` says how far it is (:class:`CalibrationProgress`), for a status. The
+mixtures of the last :data:`RECENT_MIXTURES` (point, condition, windows) are kept: a monitor
+switching between operating points finds them again.
 """
 
 from __future__ import annotations
 
-import math
 import threading
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 
-from ...limits import LIMITS
-from .curve import Curve
+from ...physics.model import Operating
+from .bank import Bank, Mixture, simulate_node
 from .key import calibration_key
-from .settings import MIN_WIDTH_MM, CalibrationSettings, OperatingPoint
-from .simulate import make_curve
-from .store import CurveStore, MemoryStore
+from .rate import RateMatch, rate_match
+from .settings import CalibrationSettings, OperatingPoint
+from .store import BankStore, MemoryStore
 from .surface import Surface
 
-RECENT_KEYS = 256
-"""Most (operating point, condition) -> key entries a :class:`Calibrator` remembers (hashing the
-key costs more than a monitor update may spend)."""
+RECENT_MIXTURES = 64
+"""Most mixtures a :class:`Calibrator` keeps (about 0.5 MB each at 4 nodes)."""
 
 
 @dataclass(frozen=True)
 class CalibrationProgress:
-    """How far the calibration of one surface (a condition at an operating point) is.
+    """How far the simulation of one bank (a condition at an operating point) is.
 
     Attributes:
-        condition: the condition whose curves are made (normal, outer, inner).
+        condition: the condition whose bank is made (normal, outer, inner).
         point: the operating point.
-        curves_done: curves of the surface ready (found in the store or made).
-        curves_needed: curves the surface needs.
-        runs_done, runs: runs of the curve under way done, and its runs in all (one nominal,
-            one per nuisance step; 0 of 0 between curves).
-        run_fraction: the fraction of the run under way simulated, 0-1.
-        started_s: when this calibration began, ``time.monotonic()`` s.
+        records: the bank's records (rig draws x clearance nodes).
+        fraction: the fraction of them simulated, 0-1.
+        started_s: when this bank began, ``time.monotonic()`` s.
     """
 
     condition: str
     point: OperatingPoint
-    curves_done: int
-    curves_needed: int
-    runs_done: int = 0
-    runs: int = 0
-    run_fraction: float = 0.0
+    records: int
+    fraction: float = 0.0
     started_s: float = 0.0
 
     @property
-    def fraction(self) -> float:
-        """The surface's fraction done, 0-1 (each curve counted as one; within the curve under
-        way, its runs as equal parts)."""
-        within = (self.runs_done + self.run_fraction) / self.runs if self.runs else 0.0
-        return min(1.0, (self.curves_done + within) / self.curves_needed)
+    def records_done(self) -> int:
+        """Records simulated so far."""
+        return int(self.fraction * self.records + 1e-9)
 
     def what(self) -> str:
-        """``outer curves for 6206 at 1500 rpm, 1600 N`` (what is being calibrated)."""
+        """``outer bank for 6206 at 1500 rpm, 1600 N`` (what is being calibrated)."""
         p = self.point
-        return f"{self.condition} curves for {p.bearing.name} at {p.rpm:g} rpm, {p.load_n:g} N"
+        return f"{self.condition} bank for {p.bearing.name} at {p.rpm:g} rpm, {p.load_n:g} N"
 
     def describe(self, now_s: float | None = None) -> str:
-        """One line: what, which curve and run, the fraction, the seconds so far."""
+        """One line: what, the records done, the fraction, the seconds so far."""
         now_s = time.monotonic() if now_s is None else now_s
-        run = (f", run {self.runs_done + 1} of {self.runs}" if self.runs else "")
-        return (f"calibrating {self.what()}: curve {min(self.curves_done + 1, self.curves_needed)}"
-                f" of {self.curves_needed}{run} ({self.fraction:.0%}, "
-                f"{now_s - self.started_s:.0f} s so far; curves are cached as they are made)")
+        return (f"calibrating {self.what()}: {self.records_done} of {self.records} records "
+                f"({self.fraction:.0%}, {now_s - self.started_s:.0f} s so far; each condition's "
+                "bank is cached when it is made)")
 
     def values(self) -> dict[str, str]:
         """Key/value text for a status."""
-        return {"calibrating": self.what(), "calibration_curves_done": str(self.curves_done),
-                "calibration_curves_needed": str(self.curves_needed),
-                "calibration_runs_done": str(self.runs_done), "calibration_runs": str(self.runs),
+        return {"calibrating": self.what(), "calibration_records_done": str(self.records_done),
+                "calibration_records": str(self.records),
                 "calibration_progress": f"{self.fraction:.4f}"}
 
 
 class Calibrator:
-    """Curves on demand, kept in a store; thread-safe.
+    """Mixtures on demand; thread-safe.
 
     Args:
-        settings: how curves are made.
-        store: where curves are kept (:class:`~.store.MemoryStore` by default; a
+        settings: how banks are made and judged.
+        store: where on-demand banks are kept (:class:`~.store.MemoryStore` by default; a
             :class:`~.store.DiskStore` shares them between processes and runs).
+        surface: the surface points inside it are judged from (``bearing-ros calibrate``;
+            None, the default: every point simulated on demand).
     """
 
     def __init__(self, settings: CalibrationSettings = CalibrationSettings(),
-                 store: CurveStore | None = None) -> None:
+                 store: BankStore | None = None, surface: Surface | None = None) -> None:
         self.settings = settings
         self.store = MemoryStore() if store is None else store
-        self._keys: OrderedDict[tuple[OperatingPoint, str, bool], str] = OrderedDict()
-        self._surfaces: OrderedDict[tuple[OperatingPoint, str], Surface] = OrderedDict()
-        self._lock = threading.Lock()
+        self.surface = surface
+        self._mixtures: OrderedDict[tuple, Mixture] = OrderedDict()
+        self._lock = threading.RLock()
         self.simulations = 0
-        """Curves simulated by this calibrator (not found in its store)."""
+        """Banks simulated by this calibrator (not found in its store)."""
         self.progress: CalibrationProgress | None = None
-        """How far the surface being calibrated is; None when no curve is being made (a single
-        reference: safe to read from another thread)."""
+        """How far the bank being simulated is; None when none is (a single reference: safe to
+        read from another thread)."""
 
-    def key(self, point: OperatingPoint, condition: str, bare: bool = False) -> str:
-        """:func:`calibration_key` of a curve (``bare``: without nuisance columns), remembered for
-        the last :data:`RECENT_KEYS`."""
-        item = (point, condition, bare)
-        key = self._keys.get(item)
-        if key is None:
-            key = calibration_key(point, condition, self._settings(bare))
-            self._keys[item] = key
-            if len(self._keys) > RECENT_KEYS:
-                self._keys.popitem(last=False)
-        else:
-            self._keys.move_to_end(item)
-        return key
+    def on_demand_point(self, point: OperatingPoint) -> OperatingPoint:
+        """The point a bank is simulated at: the stated spall width does not enter where the
+        width is a draw coordinate."""
+        if any(c.name == "defect_width_mm" for c in self.settings.prior):
+            return replace(point, defect_width_mm=Operating.defect_width_mm)
+        return point
 
-    def _settings(self, bare: bool) -> CalibrationSettings:
-        return replace(self.settings, nuisances=()) if bare else self.settings
+    def covers(self, point: OperatingPoint) -> bool:
+        """Whether ``point`` is judged from the surface (no simulation)."""
+        return self.surface is not None and self.surface.covers(point, self.settings)
 
-    def cached(self, point: OperatingPoint, condition: str, bare: bool = False) -> Curve | None:
-        """The curve if the store has it, without simulating."""
-        with self._lock:
-            return self.store.get(self.key(point, condition, bare))
+    def rate_match(self, point: OperatingPoint) -> RateMatch | None:
+        """How a stream faster than the surface is judged at its rate (:mod:`~.rate`), or None
+        (the point is covered as it is, or cannot be matched)."""
+        if self.surface is None or self.covers(point):
+            return None
+        stated = self.surface.meta.get("point", {})
+        match = rate_match(point, float(stated.get("fs_hz", "nan")),
+                           float(stated.get("noise_rms", "nan")))
+        return match if match is not None and self.covers(match.point) else None
 
-    def curve(self, point: OperatingPoint, condition: str, bare: bool = False,
-              task: CalibrationProgress | None = None) -> Curve:
-        """The curve, simulated on the first request for this point and condition (``bare``:
-        without the nuisances' stepped runs) and stored at once.
+    def ready(self, point: OperatingPoint, conditions: tuple[str, ...]) -> bool:
+        """Whether every condition's mixture at ``point`` can be had without simulating."""
+        if self.covers(point):
+            return all(c in self.surface.conditions for c in conditions)
+        return all(self.store.get(self.key(point, c)) is not None for c in conditions)
+
+    def key(self, point: OperatingPoint, condition: str) -> str:
+        """:func:`calibration_key` of an on-demand bank."""
+        return calibration_key(self.on_demand_point(point), condition, self.settings)
+
+    def bank(self, point: OperatingPoint, condition: str) -> Bank:
+        """The bank of ``point`` and ``condition``, simulated on the first request.
 
         The store's lock for the key is held while simulating, so processes sharing a disk store
-        simulate a curve once: the others wait and read it. ``task``: the surface's progress,
-        which :attr:`progress` follows run by run while this curve is made.
+        simulate a bank once: the others wait and read it.
         """
-        with self._lock:
-            key = self.key(point, condition, bare)
-            curve = self.store.get(key)
-            if curve is not None:
-                return curve
-            with self.store.lock(key):
-                curve = self.store.get(key)  # made by another process meanwhile?
-                if curve is None:
-                    def follow(done: int, runs: int, fraction: float) -> None:
-                        if task is not None:
-                            self.progress = replace(task, runs_done=done, runs=runs,
-                                                    run_fraction=fraction)
+        key = self.key(point, condition)
+        bank = self.store.get(key)
+        if bank is not None:
+            return bank
+        with self.store.lock(key):
+            bank = self.store.get(key)  # made by another process meanwhile?
+            if bank is None:
+                at = self.on_demand_point(point)
+                draws = self.settings.rig_draws(at.structure)
+                task = CalibrationProgress(condition, point,
+                                           len(draws) * len(self.settings.clearances_um),
+                                           started_s=time.monotonic())
 
-                    curve = make_curve(point, condition, self._settings(bare), follow)
-                    self.simulations += 1
-                    self.store.put(key, curve)
-            return curve
+                def follow(fraction: float) -> None:
+                    self.progress = replace(task, fraction=fraction)
 
-    def widths_mm(self, point: OperatingPoint, condition: str) -> list[float]:
-        """The spall widths of ``condition``'s surface, mm (none for a healthy bearing)."""
-        if condition == "normal":
-            return []
-        stated = point.defect_width_mm
-        return sorted(w for w in (round(stated + d, 9) for d in self.settings.width_offsets_mm)
-                      if w >= MIN_WIDTH_MM and LIMITS["defect_width_mm"].contains(w))
-
-    def surface(self, point: OperatingPoint, condition: str) -> Surface:
-        """The :class:`Surface` of a point and condition: the stated width's curve with its
-        nuisance columns and the other widths' bare curves, each from the store (simulated on
-        first need); the last :data:`RECENT_KEYS` surfaces are kept."""
-        item = (point, condition)
-        surface = self._surfaces.get(item)
-        if surface is not None:
-            return surface
-        widths = self.widths_mm(point, condition)
-        wanted = [(point, False)] + [(replace(point, defect_width_mm=w), True) for w in widths
-                                     if w != point.defect_width_mm]
-        missing = [self.cached(p, condition, bare) is None for p, bare in wanted]
-        task = CalibrationProgress(condition, point, missing.count(False), len(wanted),
-                                   started_s=time.monotonic()) if any(missing) else None
-        made: dict[float, Curve] = {}
-        try:
-            for (p, bare), to_make in zip(wanted, missing):
                 self.progress = task
-                made[p.defect_width_mm] = self.curve(p, condition, bare, task)
-                if task is not None and to_make:
-                    task = replace(task, curves_done=task.curves_done + 1)
-        finally:
-            self.progress = None
-        stated = made[point.defect_width_mm]
-        curves = [made[w] for w in widths]
-        surface = Surface(widths or [math.nan], curves or [stated], stated)
+                try:
+                    windows = simulate_node(at, condition, self.settings, draws, follow)
+                finally:
+                    self.progress = None
+                bank = Bank.from_windows(condition, self.settings.clearances_um, windows)
+                self.simulations += 1
+                self.store.put(key, bank)
+        return bank
+
+    def mixture(self, point: OperatingPoint, condition: str, n_windows: int = 1,
+                gain_free: bool = False) -> Mixture:
+        """The :class:`~.bank.Mixture` a record of ``n_windows`` windows at ``point`` is judged
+        by (``gain_free``: without ``log(rms)``)."""
+        item = (point, condition, int(n_windows), gain_free)
         with self._lock:
-            self._surfaces[item] = surface
-            if len(self._surfaces) > RECENT_KEYS:
-                self._surfaces.popitem(last=False)
-        return surface
+            mixture = self._mixtures.get(item)
+            if mixture is not None:
+                self._mixtures.move_to_end(item)
+                return mixture
+        s = self.settings
+        if self.covers(point) and condition in self.surface.conditions:
+            mixture = self.surface.mixture(point, condition, s, n_windows, gain_free)
+        else:
+            draws = s.rig_draws(point.structure)
+            mixture = Mixture([(self.bank(point, condition), 1.0, 1.0)], s.fine_um, n_windows,
+                              s.kernel, s.guard, s.widths_mm(draws), gain_free)
+        with self._lock:
+            self._mixtures[item] = mixture
+            while len(self._mixtures) > RECENT_MIXTURES:
+                self._mixtures.popitem(last=False)
+        return mixture
