@@ -3,7 +3,9 @@ on a terminal (issue 24: run as separate nodes the monitor printed nothing and n
 package showed its health). The monitor's console log is checked here too: its start, its
 calibration with progress, its end and the level it reached.
 
-The monitor calibrates cold (the session's cache): minutes under load."""
+The monitor calibrates cold, in a cache of its own (minutes under load): the session's cache
+holds this operating point once an earlier ros test calibrated it, and then the first updates came
+~5 s after the monitor's start, before a watch still starting under load had subscribed."""
 
 from __future__ import annotations
 
@@ -80,10 +82,7 @@ def err_of(proc: subprocess.Popen) -> str:
     return proc.err_file.read().decode(errors="replace")[-3000:]
 
 
-@pytest.mark.xfail(strict=False, reason="known: failed in every whole ros tier run on 2026-12-24 "
-                   "(5 of 5: updates not shown once, then no exit on SIGINT), passed in every "
-                   "smaller run (8 of 8, alone or after other ros files); cause not found yet")
-def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> None:
+def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes, tmp_path) -> None:
     use_domain()
     arrivals: dict[str, float] = {}  # update number -> when the probe got it
     name = status_name(f"{NAMESPACE}/monitor")
@@ -110,8 +109,12 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes) -> Non
         with Probe("watch_probe") as probe:
             probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag,
                                            reliable_qos(100))
+            probe.spin_until(lambda: len([s for s in probe.node.get_subscriptions_info_by_topic(
+                "/diagnostics") if s.node_name == "bearing_ros_watch"]) == 2, 60,
+                "both watches subscribed to /diagnostics")  # every status from the first on
             ns = ("-r", f"__ns:={NAMESPACE}")
-            monitor = ros_nodes.start("monitor", *ns)
+            monitor = ros_nodes.start("monitor", *ns, "-p",
+                                      f"calibration_cache:={tmp_path / 'cache'}")
             ros_nodes.start("simulator", *ns, "-p", "condition:=outer", "-p", "seed:=3")
             probe.spin_until(lambda: len(arrivals) >= UPDATES, 1800, f"{UPDATES} updates")
             time.sleep(SHOWN_WITHIN_S)
