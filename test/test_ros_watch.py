@@ -24,7 +24,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 
 from bearing_ros.analysis.calibration import CalibrationSettings
 from bearing_ros.analysis.status import status_name
-from bearing_ros.commands.demo import BACKLOG_LATENCY_S
+from bearing_ros.commands.demo import BACKLOG_LATENCY_S, PATIENCE_S
 from bearing_ros.nodes.common import reliable_qos
 
 from rosproc import Probe, use_domain
@@ -86,12 +86,15 @@ def err_of(proc: subprocess.Popen) -> str:
 def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes, tmp_path) -> None:
     use_domain()
     arrivals: dict[str, float] = {}  # update number -> when the probe got it
+    statuses: list[tuple[str, dict, str]] = []  # the monitor's: (kind, values, message)
     name = status_name(f"{NAMESPACE}/monitor")
 
     def on_diag(msg: DiagnosticArray) -> None:
         for s in msg.status:
-            if s.name == name and s.level != DiagnosticStatus.STALE:
+            if s.name == name:
                 values = {kv.key: kv.value for kv in s.values}
+                statuses.append((values.get("stale_reason", "update"), values, s.message))
+            if s.name == name and s.level != DiagnosticStatus.STALE:
                 if not float(values.get("latency_ms", "inf")) <= 1e3 * BACKLOG_LATENCY_S:
                     continue  # backlog worked off after the calibration: a burst of statuses
                     # faster than the monitor's keep-last writer history is acknowledged by a
@@ -117,7 +120,8 @@ def test_watch_shows_each_update_within_2_s_and_ends_on_ctrl_c(ros_nodes, tmp_pa
             monitor = ros_nodes.start("monitor", *ns, "-p",
                                       f"calibration_cache:={tmp_path / 'cache'}")
             ros_nodes.start("simulator", *ns, "-p", "condition:=outer", "-p", "seed:=3")
-            probe.spin_until(lambda: len(arrivals) >= UPDATES, 1800, f"{UPDATES} updates")
+            probe.spin_while_progressing(lambda: len(arrivals) >= UPDATES, lambda: statuses,
+                                         PATIENCE_S, f"{UPDATES} updates")  # a cold calibration
             time.sleep(SHOWN_WITHIN_S)
             for child in (piped, tty):
                 child.send_signal(signal.SIGINT)
