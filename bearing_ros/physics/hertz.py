@@ -15,6 +15,11 @@ from dataclasses import dataclass
 
 from .bearing import Bearing, BearingError
 
+STEEL_YOUNGS_PA = 2.08e11
+"""Young's modulus of bearing steel, Pa (balls and races; the model's default, read there)."""
+STEEL_POISSON = 0.3
+"""Poisson's ratio of bearing steel."""
+
 
 @dataclass(frozen=True)
 class HertzContact:
@@ -91,8 +96,8 @@ def _ellipticity(f_rho: float) -> float:
     return 0.5 * (low + high)
 
 
-def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11,
-                        poisson: float = 0.3) -> HertzContact:
+def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = STEEL_YOUNGS_PA,
+                        poisson: float = STEEL_POISSON) -> HertzContact:
     """Exact Hertz point contact of two bodies of the same elastic material.
 
     Solves F(rho) = ((k^2+1) E(e) - 2 K(e)) / ((k^2-1) E(e)), e^2 = 1 - 1/k^2, for the ellipticity
@@ -119,8 +124,8 @@ def hertz_point_contact(rho_sum: float, f_rho: float, youngs_pa: float = 2.08e11
     return HertzContact(rho_sum, f_rho, k, delta_star, stiffness)
 
 
-def hertz_contact(bearing: Bearing, race: str, youngs_pa: float = 2.08e11,
-                  poisson: float = 0.3) -> HertzContact:
+def hertz_contact(bearing: Bearing, race: str, youngs_pa: float = STEEL_YOUNGS_PA,
+                  poisson: float = STEEL_POISSON) -> HertzContact:
     """Hertz contact of a ball with the inner or outer raceway (curvatures per Harris).
 
     sum rho = rho_I1 + rho_II1 + rho_I2 + rho_II2 and
@@ -140,7 +145,8 @@ def series_stiffness(k_inner: float, k_outer: float) -> float:
     return ((1 / k_inner) ** (2 / 3) + (1 / k_outer) ** (2 / 3)) ** -1.5
 
 
-def ball_stiffness(bearing: Bearing, youngs_pa: float = 2.08e11, poisson: float = 0.3) -> float:
+def ball_stiffness(bearing: Bearing, youngs_pa: float = STEEL_YOUNGS_PA,
+                   poisson: float = STEEL_POISSON) -> float:
     """Total inner + outer Hertzian stiffness of one ball, N/m^1.5."""
     return series_stiffness(hertz_contact(bearing, "inner", youngs_pa, poisson).stiffness,
                             hertz_contact(bearing, "outer", youngs_pa, poisson).stiffness)

@@ -82,7 +82,7 @@ import numpy as np
 
 from ..limits import LIMITS, Limit, shown
 from .bearing import Bearing, defect_depth, defect_depth_at, fault_frequencies, get_bearing
-from .hertz import ball_stiffness
+from .hertz import STEEL_POISSON, STEEL_YOUNGS_PA, ball_stiffness
 
 Condition = Literal["normal", "outer", "inner", "ball"]
 CONDITIONS: tuple[str, ...] = ("normal", "outer", "inner", "ball")
@@ -116,8 +116,8 @@ class Structure:
     housing_damping_ns_per_m: float = 939.62
     sensor_damping_ns_per_m: float = 17.89
     contact_damping_ratio: float = 0.1
-    youngs_pa: float = 2.08e11
-    poisson: float = 0.3
+    youngs_pa: float = STEEL_YOUNGS_PA
+    poisson: float = STEEL_POISSON
     paper_housing: bool = False
 
     @property
