@@ -1,11 +1,12 @@
 """Shared helpers of the monitor tests: the calibrations and cached simulated records.
 
 Records at the default calibration's sensor (25.6 kHz, noise 1 m/s^2, the paper's rig) are
-judged by banks of the default settings (:func:`small_calibrator`), simulated once per point and
-condition in the test session's cache (``$BEARING_ROS_CACHE``, a session temp directory: shared
-with the node processes the ROS tests start, never the user's); a test that asks only for the
-fault call or whether any clearance fits takes a coarse bank (:func:`coarse_calibrator`: 8 draws,
-20 um nodes, in memory only).
+judged by :data:`COARSE` banks (:func:`coarse_calibrator`: 8 draws, 20 um nodes), simulated once
+per point and condition in the test session's cache (``$BEARING_ROS_CACHE``, a session temp
+directory shared by the pytest-xdist workers, never the user's): what the chain does with a
+bank. What the default settings' 32 draws give (honesty over the rig prior, the spall width, a
+baseline's weights) is checked by the slow tests that take :func:`default_calibrator` (each of
+its banks costs about 16 s of a core, 8 times a coarse one's).
 """
 
 from __future__ import annotations
@@ -22,19 +23,20 @@ RPM, LOAD_N = Operating.rpm, Operating.load_n
 NOISE_RMS = 1.0
 """The default calibration's sensor noise, m/s^2."""
 COARSE = CalibrationSettings(clearances_um=tuple(float(c) for c in range(0, 141, 20)), draws=8)
-"""A coarse bank for points outside the surface: 8 draws x 8 clearances (about 1/8 of the
-default's cost): for a test that asks for the fault call or whether any clearance fits."""
-
-
-@functools.lru_cache(maxsize=1)
-def small_calibrator() -> Calibrator:
-    """The default settings, banks kept in the session's cache (see the module docstring)."""
-    return Calibrator(store=open_store(""))
+"""A coarse bank: 8 draws x 8 clearances (about 1/8 of the default's cost)."""
 
 
 @functools.lru_cache(maxsize=1)
 def coarse_calibrator() -> Calibrator:
-    return Calibrator(COARSE)
+    """:data:`COARSE` banks, kept in the session's cache (see the module docstring)."""
+    return Calibrator(COARSE, store=open_store(""))
+
+
+@functools.lru_cache(maxsize=1)
+def default_calibrator() -> Calibrator:
+    """The default settings (a user's monitor's), banks kept in the session's cache: for the
+    slow tests of what they give (see the module docstring)."""
+    return Calibrator(store=open_store(""))
 
 
 @functools.lru_cache(maxsize=1)

@@ -18,7 +18,7 @@ from bearing_ros import cli
 from bearing_ros.commands import analyze
 from bearing_ros.io import records
 
-from monitor_support import FS, NOISE_RMS, simulated, small_calibrator
+from monitor_support import FS, NOISE_RMS, simulated, coarse_calibrator
 
 REQUIRED = ("fault", "fault_confidence", "clearance_um", "clearance_um_low", "clearance_um_high",
             "iso_class", "health", "features")
@@ -28,8 +28,8 @@ FEATURES = ("rms", "kurtosis", "crest_factor", "entropy", "centroid_hz", "shaft_
 
 
 @pytest.fixture(autouse=True)
-def use_small_calibrator(monkeypatch):
-    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
+def use_coarse_calibrator(monkeypatch):
+    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: coarse_calibrator())
 
 
 def run_json(capsys, *args: str) -> dict:

@@ -20,8 +20,8 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
 
-from monitor_support import FS, NOISE_RMS, small_calibrator
-from test_analyze import error_of, use_small_calibrator  # noqa: F401 (the small calibration)
+from monitor_support import FS, NOISE_RMS, coarse_calibrator
+from test_analyze import error_of, use_coarse_calibrator  # noqa: F401 (the coarse calibration)
 from test_analyze import run_json as analyze_json
 
 
@@ -54,7 +54,7 @@ def test_a_custom_bearing_record_is_judged_with_its_own_geometry(custom_record, 
 
 def test_every_stated_fact_reaches_the_analysis(custom_record) -> None:
     _, settings, _, _ = offline.analyze_file(custom_record, offline.Options(use_model=False),
-                                             small_calibrator())
+                                             coarse_calibrator())
     assert settings.bearing.balls == 11 and settings.fs_hz == FS
     assert (settings.rpm, settings.load_n) == (Operating.rpm, Operating.load_n)
     assert settings.noise_rms == 0.2

@@ -15,7 +15,7 @@ from bearing_ros.physics.model import Operating
 from bearing_ros.study import plots
 
 from monitor_support import FS, RPM, simulated
-from test_analyze import use_small_calibrator  # noqa: F401 (the small calibration)
+from test_analyze import use_coarse_calibrator  # noqa: F401 (the coarse calibration)
 
 DEFAULT = "(default: not in the file)"
 

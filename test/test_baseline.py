@@ -20,7 +20,7 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Operating, Structure, make_model
 from bearing_ros.physics.rig import noise_generator, sensor_output
 
-from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, small_calibrator
+from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, coarse_calibrator, default_calibrator
 
 B6206 = get_bearing("6206")
 GAIN = 1.3
@@ -37,9 +37,10 @@ def rig_record(condition: str, clearance_um: float, seed: int, duration_s: float
     return sensor_output(a, GAIN, NOISE_RMS, noise_generator(seed))
 
 
-def judge(x: np.ndarray, **kwargs) -> estimator.HealthReport:
+def judge(x: np.ndarray, calibrator=None, **kwargs) -> estimator.HealthReport:
+    """The report on ``x`` at the default point, with :func:`coarse_calibrator` unless told."""
     return estimator.assess_record(x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
-                                   calibrator=small_calibrator(), **kwargs)[1]
+                                   calibrator=calibrator or coarse_calibrator(), **kwargs)[1]
 
 
 def width(report: estimator.HealthReport) -> float:
@@ -63,14 +64,16 @@ def test_a_baseline_of_the_same_rig_weights_the_draws_and_stays_honest(condition
     assert relative.fault == alone.fault == condition  # the fault call does not change
 
 
+@pytest.mark.slow  # the default settings' 32 draws (see monitor_support)
 def test_a_baseline_from_an_iso_class_is_less_sure_than_a_measured_one() -> None:
-    x = rig_record("outer", 12.5, 31)
+    x, calibrator = rig_record("outer", 12.5, 31), default_calibrator()
     clearance, sd = estimator.class_clearance("CN", B6206)
     assert (clearance, sd) == pytest.approx((12.5, 15.0 / math.sqrt(12)))
-    measured = judge(x, baseline_clearance_um=12.5).baseline
-    assumed = judge(x, baseline_clearance_um=clearance, baseline_clearance_sd_um=sd).baseline
+    measured = judge(x, calibrator, baseline_clearance_um=12.5).baseline
+    assumed = judge(x, calibrator, baseline_clearance_um=clearance,
+                    baseline_clearance_sd_um=sd).baseline
     assert assumed.ess >= measured.ess - 1e-9
-    loose = judge(rig_record("outer", 47.5, 32), baseline=assumed)
+    loose = judge(rig_record("outer", 47.5, 32), calibrator, baseline=assumed)
     assert loose.clearance_um_low <= 47.5 <= loose.clearance_um_high
 
 
@@ -85,10 +88,10 @@ def test_a_baseline_carries_to_another_condition_and_point_but_not_another_rig()
         any("outside the interval" in r for r in report.reasons)
     assert report.clearance_um_low <= 47.5 <= report.clearance_um_high
     other = replace(baseline, draws_key="another rig")
-    assert not other.applies_at(small_point(), small_calibrator().settings)
-    assert baseline.applies_at(small_point(), small_calibrator().settings)
+    assert not other.applies_at(small_point(), coarse_calibrator().settings)
+    assert baseline.applies_at(small_point(), coarse_calibrator().settings)
     assert baseline.applies_at(replace(small_point(), load_n=800.0, rpm=1200.0),
-                               small_calibrator().settings)
+                               coarse_calibrator().settings)
     elsewhere = judge(outer, baseline=other)
     assert elsewhere.clearance_um == judge(outer).clearance_um
     assert any("another rig" in r for r in elsewhere.reasons)
@@ -105,7 +108,7 @@ def test_a_ball_fault_cannot_be_a_baseline() -> None:
     report = judge(rig_record("outer", 12.5, 31))
     ball = replace(report, fault="ball")
     with pytest.raises(ValueError, match="judged ball"):
-        estimator.fit_baseline(ball, report.features, small_point(), small_calibrator(), 12.5)
+        estimator.fit_baseline(ball, report.features, small_point(), coarse_calibrator(), 12.5)
 
 
 def small_point():
@@ -136,7 +139,7 @@ def test_a_bad_baseline_text_is_refused(text, error) -> None:
 
 def test_the_monitor_marks_the_next_window_and_keeps_the_old_baseline_on_refusal() -> None:
     monitor = RollingMonitor(FS, B6206, RPM, LOAD_N, 1.0, 0.5, noise_rms=NOISE_RMS,
-                             calibrator=small_calibrator(), structure=Structure())
+                             calibrator=coarse_calibrator(), structure=Structure())
     monitor.mark_baseline(12.5, source="measured")
     pushed = monitor.push(rig_record("outer", 12.5, 31, duration_s=1.0))
     first = pushed.reports
@@ -175,7 +178,7 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
 
     with pytest.raises(ValueError, match="needs the bearing"):
         StreamMonitor().set_baseline("CN")
-    monitor = StreamMonitor(MonitorSettings(hop_s=0.5), small_calibrator(),
+    monitor = StreamMonitor(MonitorSettings(hop_s=0.5), coarse_calibrator(),
                             fallback=StreamFacts(FS, B6206, RPM, LOAD_N, NOISE_RMS))
     monitor.set_baseline("12.5")
     x = rig_record("outer", 12.5, 31, duration_s=1.5)
@@ -197,7 +200,7 @@ def test_the_stream_core_marks_the_baseline_and_names_it_in_every_later_update()
 def test_analyze_takes_a_baseline_record_or_log_for_a_record_and_a_log(tmp_path, capsys,
                                                                    monkeypatch) -> None:
     """``bearing-ros analyze FILE --baseline BASE --baseline-clearance-um C`` (or an ISO class),
-    in-process with the small calibration: a record and a log of the worn rig, each estimated
+    in-process with the coarse calibration: a record and a log of the worn rig, each estimated
     relative to the rig's baseline record, and to a log of it (its first window, as a live
     monitor marks it); a missing clearance, a clearance without a baseline, a baseline the model
     refuses and broken files are one-line errors."""
@@ -208,7 +211,7 @@ def test_analyze_takes_a_baseline_record_or_log_for_a_record_and_a_log(tmp_path,
     from bearing_ros.io import stream
     from test_analyze_meta import write_log
 
-    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
+    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: coarse_calibrator())
     base, rec, log = tmp_path / "base.npz", tmp_path / "rec.npz", tmp_path / "rec.mcap"
     np.savez(base, accel_m_s2=np.vstack([rig_record("outer", 12.5, 31)] * 2))
     base_log = tmp_path / "base.mcap"
@@ -225,7 +228,8 @@ def test_analyze_takes_a_baseline_record_or_log_for_a_record_and_a_log(tmp_path,
         assert cli.main(["analyze", str(target), *common, "--json", "--baseline", str(base),
                          "--baseline-clearance-um", "12.5"]) == 0
         data = json.loads(capsys.readouterr().out)
-        assert re.match(r"12\.5 um, outer, spall 0\.\d\d mm, rig draws [\d.]+ of 32 effective",
+        assert re.match(r"12\.5 um, outer, spall 0\.\d\d mm, rig draws [\d.]+ of "
+                        f"{coarse_calibrator().settings.draws} effective",
                         data["baseline"]), data["baseline"]
         reports = data.get("updates", [data])
         assert all(r["clearance_um_low"] <= 47.5 <= r["clearance_um_high"] for r in reports)
@@ -241,7 +245,7 @@ def test_analyze_takes_a_baseline_record_or_log_for_a_record_and_a_log(tmp_path,
         assert data["clearance_um_low"] <= 47.5 <= data["clearance_um_high"], data
     saved = tmp_path / "kept.json"  # as the monitor keeps it (baseline_file)
     estimator.assess_record(np.vstack([rig_record("outer", 12.5, 31)] * 2)[1], FS, B6206, RPM,
-                            LOAD_N, noise_rms=NOISE_RMS, calibrator=small_calibrator(),
+                            LOAD_N, noise_rms=NOISE_RMS, calibrator=coarse_calibrator(),
                             baseline_clearance_um=12.5)[1].baseline.save(saved)
     assert cli.main(["analyze", str(rec), *common, "--json", "--baseline", str(saved)]) == 0
     kept = json.loads(capsys.readouterr().out)
@@ -275,7 +279,7 @@ def test_a_baseline_survives_json_and_a_broken_one_is_refused() -> None:
     assert (a.clearance_um, a.clearance_um_low, a.clearance_um_high) == \
         (b.clearance_um, b.clearance_um_low, b.clearance_um_high)
     assert again.describe() == baseline.describe()
-    assert again.applies_at(small_point(), small_calibrator().settings)
+    assert again.applies_at(small_point(), coarse_calibrator().settings)
     healthy = judge(rig_record("normal", 12.5, 31), baseline_clearance_um=12.5).baseline
     assert math.isnan(Baseline.from_json(healthy.to_json()).width_mm)
     import json

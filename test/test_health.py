@@ -23,7 +23,7 @@ from bearing_ros.analysis.monitor import RollingMonitor
 from bearing_ros.physics.bearing import get_bearing
 
 from monitor_support import (FS, LOAD_N, NOISE_RMS, RPM, coarse_surface_calibrator, simulated,
-                             small_calibrator)
+                             coarse_calibrator)
 
 B6206 = get_bearing("6206")
 POINT = cal.OperatingPoint(B6206, RPM, LOAD_N, FS, noise_rms=NOISE_RMS)
@@ -159,7 +159,7 @@ def test_the_clearance_level_follows_the_interval(clearance, low, high, level, n
 def test_simulated_records(condition: str, clearance: float) -> None:
     x = simulated(condition, clearance)
     analysis, report = estimator.assess_record(x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
-                                       calibrator=small_calibrator())
+                                       calibrator=coarse_calibrator())
     assert report.fault == {"normal": "none"}.get(condition, condition)
     if condition != "normal":
         assert report.fault_confidence > 0.8 and report.health == "ERROR"
@@ -175,7 +175,7 @@ def test_simulated_records(condition: str, clearance: float) -> None:
 def test_varying_compliance_is_not_an_outer_race_fault() -> None:
     # a healthy bearing at 62.5 um shows ball-pass lines; the healthy model explains them
     _, report = estimator.assess_record(simulated("normal", 62.5), FS, B6206, RPM, LOAD_N,
-                                noise_rms=NOISE_RMS, calibrator=small_calibrator())
+                                noise_rms=NOISE_RMS, calibrator=coarse_calibrator())
     assert report.line_fault in ("outer", "unknown")
     assert report.fault == "none"
     assert any("varying compliance" in r for r in report.reasons)
@@ -183,7 +183,7 @@ def test_varying_compliance_is_not_an_outer_race_fault() -> None:
 
 def test_report_json_has_the_documented_fields() -> None:
     _, report = estimator.assess_record(simulated("inner", 17.5), FS, B6206, RPM, LOAD_N,
-                                noise_rms=NOISE_RMS, calibrator=small_calibrator(),
+                                noise_rms=NOISE_RMS, calibrator=coarse_calibrator(),
                                 use_model=False)
     data = report.to_dict()
     assert tuple(data) == estimator.REPORT_FIELDS
@@ -196,7 +196,7 @@ def test_report_json_has_the_documented_fields() -> None:
 def test_rolling_monitor_follows_the_stream() -> None:
     x = simulated("outer", 37.5)
     monitor = RollingMonitor(FS, "6206", RPM, LOAD_N, noise_rms=NOISE_RMS,
-                               calibrator=small_calibrator())
+                               calibrator=coarse_calibrator())
     reports = []
     for i in range(0, x.size, 2560):  # 0.1 s chunks, as the simulator node sends them
         reports += monitor.push(x[i:i + 2560], first_sample=i).reports

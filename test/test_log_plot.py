@@ -20,7 +20,7 @@ from bearing_ros.physics.integrator import StreamingSimulator
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.study.log_plot import set_clearance, waterfall
 
-from monitor_support import FS, NOISE_RMS, small_calibrator
+from monitor_support import FS, NOISE_RMS, coarse_calibrator
 
 CHUNK = 2560  # 0.1 s
 T0_NS = 1_700_000_000 * 10**9
@@ -28,8 +28,8 @@ HALF_S = 3.0
 
 
 @pytest.fixture(autouse=True)
-def use_small_calibrator(monkeypatch):
-    monkeypatch.setattr(log_command, "calibrator_from_args", lambda args: small_calibrator())
+def use_coarse_calibrator(monkeypatch):
+    monkeypatch.setattr(log_command, "calibrator_from_args", lambda args: coarse_calibrator())
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +78,7 @@ def test_log_plot_writes_the_figure(changing_log, tmp_path, capsys) -> None:
 
 
 def test_the_plotted_data(changing_log) -> None:
-    log = analyze_log(changing_log, Options(), small_calibrator())
+    log = analyze_log(changing_log, Options(), coarse_calibrator())
     t, um = set_clearance(log)
     assert um.tolist() == [20.0, 60.0]
     assert t[0] == pytest.approx(-0.1, abs=0.11) and t[1] == pytest.approx(HALF_S - 0.1, abs=0.01)

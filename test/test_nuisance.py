@@ -19,7 +19,7 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.model import Operating, make_model
 from bearing_ros.physics.rig import noise_generator, sensor_output
 
-from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, coarse_calibrator, small_calibrator
+from monitor_support import FS, LOAD_N, NOISE_RMS, RPM, coarse_calibrator, default_calibrator
 
 B6206 = get_bearing("6206")
 SLOPE = np.array([0.02, 0.3, -0.05, 0.001, -4.0])      # per um
@@ -91,12 +91,16 @@ def _record(model, gain: float, seed: int) -> np.ndarray:
     return sensor_output(a, gain, NOISE_RMS, noise_generator(seed))
 
 
+# The honesty of the default settings' rig prior on records of a rig off the stated one: slow
+# (default banks, see monitor_support).
+
+@pytest.mark.slow
 @pytest.mark.parametrize("condition, clearance", [("outer", 27.5), ("inner", 47.5),
                                                   ("normal", 62.5)])
 def test_the_fault_call_does_not_see_the_gain(condition, clearance) -> None:
     model = make_model("6206", Operating(condition=condition, clearance_um=clearance))
     reports = [estimator.assess_record(_record(model, gain, 21), FS, B6206, RPM, LOAD_N,
-                                       noise_rms=NOISE_RMS, calibrator=small_calibrator())[1]
+                                       noise_rms=NOISE_RMS, calibrator=default_calibrator())[1]
                for gain in (1.0, 0.5, 2.0)]
     assert [r.fault for r in reports] == [{"normal": "none"}.get(condition, condition)] * 3
     # the gain is a coordinate of the rig draws (x0.5-2): every answer is honest
@@ -106,6 +110,7 @@ def test_the_fault_call_does_not_see_the_gain(condition, clearance) -> None:
     assert sum(reports[0].weights.values()) == pytest.approx(1.0)
 
 
+@pytest.mark.slow
 def test_the_issue_cases_are_honest() -> None:
     """The issue-11 records (true 30 um outer race): a sensor 10 % low or high, doubled housing
     damping."""
@@ -116,12 +121,13 @@ def test_the_issue_cases_are_honest() -> None:
                                    "housing_damping_ns_per_m": 2 * s.housing_damping_ns_per_m}))
     for model, gain in ((base, 0.9), (base, 1.1), (damped, 1.0)):
         _, report = estimator.assess_record(_record(model, gain, 5), FS, B6206, RPM, LOAD_N,
-                                            noise_rms=NOISE_RMS, calibrator=small_calibrator())
+                                            noise_rms=NOISE_RMS, calibrator=default_calibrator())
         assert report.fault == "outer"
         assert not math.isfinite(report.clearance_um) or \
             report.clearance_um_low <= 30.0 <= report.clearance_um_high
 
 
+@pytest.mark.slow
 def test_the_spall_width_is_estimated_with_the_clearance() -> None:
     """A 1.1 mm spall where 0.8 mm is stated: the draws' widths (0.5-1.2 mm) hold it."""
     from bearing_ros.physics.integrator import simulate
@@ -130,7 +136,7 @@ def test_the_spall_width_is_estimated_with_the_clearance() -> None:
                                          defect_width_mm=1.1))
     x = simulate(model, 4.6, FS, noise_rms=NOISE_RMS, seed=12)[1, int(0.6 * FS):]
     _, report = estimator.assess_record(x, FS, B6206, RPM, LOAD_N, noise_rms=NOISE_RMS,
-                                        calibrator=small_calibrator())
+                                        calibrator=default_calibrator())
     assert report.spall_width_mm_low <= 1.1 <= report.spall_width_mm_high
     assert abs(report.spall_width_mm - 1.1) <= 0.2
     assert report.clearance_um_low <= 37.5 <= report.clearance_um_high

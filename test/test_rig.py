@@ -22,7 +22,7 @@ from bearing_ros.physics.model import Structure
 from bearing_ros.physics.rig import RIG_KEYS, SWITCHES, Rig, load_rig_file
 
 from conftest import REPO
-from monitor_support import FS, NOISE_RMS, simulated, small_calibrator
+from monitor_support import FS, NOISE_RMS, simulated, coarse_calibrator
 
 
 def test_every_key_has_a_range_holding_the_default() -> None:
@@ -89,7 +89,7 @@ def test_analyze_takes_the_assumed_gain(tmp_path, capsys, monkeypatch) -> None:
     """A record of a sensor reading 2x, analysed assuming that gain, reads as the plain one."""
     from bearing_ros.commands import analyze
 
-    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: small_calibrator())
+    monkeypatch.setattr(analyze, "calibrator_from_args", lambda args: coarse_calibrator())
     x = simulated("outer", 40.0)
     meta = {"fs_hz": FS, "noise_rms_m_s2": NOISE_RMS,
             "operating": {"rpm": 1500.0, "load_n": 1600.0}}
@@ -109,7 +109,7 @@ def test_the_monitor_core_divides_by_the_assumed_gain() -> None:
     facts = StreamFacts(FS, get_bearing("6206"), 1500.0, noise_rms=NOISE_RMS)
     reports = []
     for gain in (1.0, 3.0):
-        core = StreamMonitor(MonitorSettings(rig=Rig(sensor_gain=gain)), small_calibrator(),
+        core = StreamMonitor(MonitorSettings(rig=Rig(sensor_gain=gain)), coarse_calibrator(),
                              fallback=facts)
         # flush: a stream's first chunk waits for a speed channel until the next chunk
         events = core.chunk(Chunk(0, 0, np.stack([x, x])[:, :int(FS)] * gain), 0)

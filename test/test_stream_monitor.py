@@ -24,7 +24,7 @@ from bearing_ros.physics.bearing import bearing_from_mapping, get_bearing
 from bearing_ros.physics.integrator import StreamingSimulator, simulate
 from bearing_ros.physics.model import Operating, make_model
 
-from monitor_support import FS, simulated, small_calibrator, coarse_calibrator
+from monitor_support import FS, coarse_calibrator, simulated
 
 N = 2560  # 0.1 s chunks, as the simulator sends them
 B6206 = get_bearing("6206")
@@ -346,7 +346,7 @@ def test_settings_are_checked() -> None:
 
 def test_the_estimate_follows_the_stream_with_the_model() -> None:
     """With the model: an outer-race stream at 20 um, the fault and clearance as stated."""
-    monitor = StreamMonitor(MonitorSettings(hysteresis_updates=3), small_calibrator(),
+    monitor = StreamMonitor(MonitorSettings(hysteresis_updates=3), coarse_calibrator(),
                             fallback=FACTS)
     monitor.meta(meta())
     updates = feed(monitor, outer_chunks()).updates
