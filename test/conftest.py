@@ -123,9 +123,13 @@ def private_home(tmp_path_factory, request) -> Path:
 
 
 @pytest.fixture(autouse=True, scope="session")
-def kernels_from_cache(private_home) -> None:
+def kernels_from_cache(private_home, request) -> None:
     """The test process loads the compiled kernels from numba's cache, as the dataset's workers
-    do (see :mod:`bearing_ros.physics.warm`): records made here and in a worker agree to the bit."""
+    do (see :mod:`bearing_ros.physics.warm`): records made here and in a worker agree to the bit.
+    A pytest-xdist worker finds them there already (:func:`pytest_configure` put them there before
+    it started)."""
+    if is_worker(request.config):
+        return
     from bearing_ros.physics.warm import cache_kernels
 
     cache_kernels()

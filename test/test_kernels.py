@@ -82,6 +82,7 @@ from bearing_ros.physics.batch import simulate_batch
 from bearing_ros.physics.integrator import StreamingSimulator, simulate
 from bearing_ros.physics.model import CONDITIONS, Operating, make_model
 from bearing_ros.physics.speed import SpeedProfile
+from bearing_ros.physics.warm import every_source
 
 models = [make_model(operating=Operating(condition=c, defect_profile=f))
           for c in CONDITIONS for f in ("step", "geometric")]
@@ -95,6 +96,9 @@ for m in models:
         ramp.next(128)
     ramp.set_operating(Operating(condition="outer", rpm=1800.0), rpm_ramp_s=0.002)
     ramp.next(128)
+    simulate(m, 0.005, realism=every_source(), seed=3)
+    simulate(m, 0.005, realism=every_source(), seed=3,
+             rpm_profile=SpeedProfile.parse("0:1200,0.005:1500"))
 missed = sorted(f"{name}.{key}" for name, module in sys.modules.items()
                 if name.startswith("bearing_ros.") for key, obj in vars(module).items()
                 if isinstance(obj, Dispatcher) and obj.__module__ == name

@@ -15,11 +15,13 @@ import subprocess
 import sys
 
 
-PARTS = ("lockstep", "lone")
+PARTS = ("lockstep", "lone", "rig")
 """The kernels :func:`exercise` runs, in groups that compile independently: a lock-step block
-(:func:`~bearing_ros.physics.batch.simulate_batch`, about 50 s of CPU cold) and a lone run with
+(:func:`~bearing_ros.physics.batch.simulate_batch`, about 50 s of CPU cold); a lone run with
 cage slip and a speed ramp that comes to rest at the model's speed, whose second chunk resets the
-kernel's speeds (:mod:`~bearing_ros.physics.integrator`, about 35 s)."""
+kernel's speeds (:mod:`~bearing_ros.physics.integrator`, about 33 s); and a lone run of a rig with
+every source of :class:`~bearing_ros.physics.rig.Realism` on (the kernel's rig variant and the
+output chain, :mod:`~bearing_ros.physics.chain`, about 38 s)."""
 
 
 def exercise(part: str | None = None) -> None:
@@ -43,6 +45,21 @@ def exercise(part: str | None = None) -> None:
         ramp = StreamingSimulator(model, rpm_profile=SpeedProfile((0.0, 0.001), (0.9 * rpm, rpm)))
         ramp.next(64)
         ramp.next(64)
+    if part in (None, "rig"):
+        from .integrator import simulate
+
+        simulate(model, 0.002, realism=every_source(), seed=0)
+
+
+def every_source():
+    """A :class:`~bearing_ros.physics.rig.Realism` with every source and the whole chain on
+    (small levels: for compiling, not for a rig)."""
+    from .rig import Daq, MachineForce, Mode, Realism, ShaftForces, Surface, Tone
+
+    return Realism(surface=Surface(waviness_um=0.1, roughness_um=0.01),
+                   shaft_forces=ShaftForces(unbalance_kg_m=1e-5, misalignment_n=1.0),
+                   machine=MachineForce(force_n_per_rthz=0.1), modes=(Mode(3000.0, 0.05, 0.1),),
+                   tones=(Tone(50.0, 0.01),), daq=Daq(noise_m_s2_per_rthz=1e-3), cage_slip=0.01)
 
 
 @functools.cache
