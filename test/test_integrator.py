@@ -29,7 +29,7 @@ from bearing_ros.physics.speed import SpeedProfile
 
 FS = 25600.0
 M = oversample_for(FS)
-REF_RTOL = 1e-9  # the reference's own error is ~1e-7 here, far below the tolerance below
+REF_RTOL = 1e-8  # 1e-9 moves the reference by 2e-8 relative RMS (outer, inner): far below TOLERANCE
 # Measured errors (relative RMS over 0.04 s, this grid): 0.06-0.16 % (inner race, 60 um, X the
 # largest); the target is 0.2 %.
 TOLERANCE = 2e-3
