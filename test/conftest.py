@@ -55,17 +55,18 @@ process, and :func:`rosproc.use_domain` refuses it a domain with a message namin
 
 def pytest_configure(config: pytest.Config) -> None:
     """``-m ros`` selects the ros tier: a test marked ``slow`` too is in the slow tier only.
-    A run on pytest-xdist workers (``-n auto``) compiles the kernels here, once, before it
-    starts them: each worker's :func:`kernels_from_cache` then finds them in numba's cache
-    instead of every worker compiling them at once."""
+    A run on pytest-xdist workers (``-n auto``) compiles the kernels (every part of
+    :data:`bearing_ros.physics.warm.PARTS`, the rig variant too) here, once, before it starts
+    them: each worker then finds them in numba's cache instead of every worker compiling them
+    at once."""
     if config.option.markexpr:
         config.option.markexpr = re.sub(r"\bros\b", "(ros and not slow)",
                                         config.option.markexpr)
     if (config.getoption("numprocesses", None) and not is_worker(config)
             and not (config.option.collectonly or config.option.help)):
-        from bearing_ros.physics.warm import cache_kernels
+        from bearing_ros.physics.warm import PARTS, cache_kernels
 
-        cache_kernels()
+        cache_kernels(PARTS)
 
 
 def is_worker(config: pytest.Config) -> bool:
@@ -130,9 +131,9 @@ def kernels_from_cache(private_home, request) -> None:
     it started)."""
     if is_worker(request.config):
         return
-    from bearing_ros.physics.warm import cache_kernels
+    from bearing_ros.physics.warm import PARTS, cache_kernels
 
-    cache_kernels()
+    cache_kernels(PARTS)
 
 
 @pytest.fixture

@@ -123,6 +123,18 @@ def test_warm_up_covers_every_kernel_a_simulation_calls(tmp_path) -> None:
     assert json.loads(done.stdout.strip().splitlines()[-1]) == []
 
 
+def test_the_paper_rig_parts_leave_the_rig_variant_out_and_unknown_parts_are_refused() -> None:
+    """The demo, the calibration and the datasets compile what a simulation without a rig's
+    realism runs; the test session asks for every part."""
+    from bearing_ros.physics import warm
+
+    assert warm.PAPER_RIG == ("lockstep", "lone") and set(warm.PAPER_RIG) < set(warm.PARTS)
+    with pytest.raises(ValueError, match="parts must be of"):
+        warm.kernel_processes(("lockstep", "gpu"))
+    with pytest.raises(ValueError, match="part must be one of"):
+        warm.exercise("gpu")
+
+
 def test_sources_digest_follows_every_module(tmp_path) -> None:
     from bearing_ros.physics.kernels.cache import PACKAGE_DIR, sources_digest
 

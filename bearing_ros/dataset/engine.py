@@ -47,10 +47,11 @@ def warm_up() -> None:
     """Load the kernels from numba's cache (compiled there first if need be, see
     :func:`~bearing_ros.physics.warm.cache_kernels`) and the analysis, once."""
     from ..analysis import diagnostics  # noqa: F401 - SciPy's FFT and signal modules
-    from ..physics.warm import exercise
+    from ..physics.warm import PAPER_RIG, exercise
 
     cache_kernels()
-    exercise()
+    for part in PAPER_RIG:
+        exercise(part)
 
 
 class WarmKernels(WorkerPlugin):

@@ -13,6 +13,10 @@ from __future__ import annotations
 import functools
 import subprocess
 import sys
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .rig import Realism
 
 
 PARTS = ("lockstep", "lone", "rig")
@@ -22,6 +26,9 @@ cage slip and a speed ramp that comes to rest at the model's speed, whose second
 kernel's speeds (:mod:`~bearing_ros.physics.integrator`, about 33 s); and a lone run of a rig with
 every source of :class:`~bearing_ros.physics.rig.Realism` on (the kernel's rig variant and the
 output chain, :mod:`~bearing_ros.physics.chain`, about 38 s)."""
+PAPER_RIG = PARTS[:2]
+"""The parts a simulation without :class:`~bearing_ros.physics.rig.Realism` runs: what the demo,
+the calibration and the datasets compile (the default of :func:`cache_kernels`)."""
 
 
 def exercise(part: str | None = None) -> None:
@@ -51,7 +58,7 @@ def exercise(part: str | None = None) -> None:
         simulate(model, 0.002, realism=every_source(), seed=0)
 
 
-def every_source():
+def every_source() -> Realism:
     """A :class:`~bearing_ros.physics.rig.Realism` with every source and the whole chain on
     (small levels: for compiling, not for a rig)."""
     from .rig import Daq, MachineForce, Mode, Realism, ShaftForces, Surface, Tone
@@ -63,26 +70,29 @@ def every_source():
 
 
 @functools.cache
-def cache_kernels() -> None:
-    """Compile the kernels into numba's on-disk cache in child processes, one per part of
-    :data:`PARTS` at once (on two cores a cold cache takes the longest part's time, not the
-    sum), or find them there, so that this process's first kernel call loads them from the
-    cache. Call it before that first call; later calls do nothing.
+def cache_kernels(parts: tuple[str, ...] = PAPER_RIG) -> None:
+    """Compile the kernels of ``parts`` (of :data:`PARTS`) into numba's on-disk cache in child
+    processes, one per part at once (on two cores a cold cache takes about the longest part's
+    time, not the sum), or find them there, so that this process's first kernel call loads them
+    from the cache. Call it before that first call; later calls with the same parts do nothing.
 
     Raises:
         RuntimeError: when a child process fails (its stderr in the message).
     """
-    children = kernel_processes()
+    children = kernel_processes(parts)
     errors = [child.communicate()[1] for child in children]
     for child, err in zip(children, errors):
         if child.returncode != 0:
             raise RuntimeError(f"compiling the kernels failed: {err.strip()[-2000:]}")
 
 
-def kernel_processes() -> list[subprocess.Popen]:
-    """Child processes that run :func:`exercise`, one per part of :data:`PARTS` (their stderr
+def kernel_processes(parts: tuple[str, ...] = PAPER_RIG) -> list[subprocess.Popen]:
+    """Child processes that run :func:`exercise`, one per part of ``parts`` (their stderr
     piped, as text): the kernels compiled into numba's on-disk cache, or found there."""
+    unknown = set(parts) - set(PARTS)
+    if unknown:
+        raise ValueError(f"parts must be of {PARTS}, got {sorted(unknown)}")
     return [subprocess.Popen([sys.executable, "-c", "from bearing_ros.physics.warm import "
                               f"exercise; exercise({part!r})"], stdin=subprocess.DEVNULL,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-            for part in PARTS]
+            for part in parts]
