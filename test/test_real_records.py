@@ -1,21 +1,21 @@
 """Issue 20's tables (research r20, section 4) on every real record of the shared data (CWRU,
-HIT-SM), whole records as ``bearing-ros analyze --no-model`` judges them, at the stated speed and
-with it 3 % too high and too low. Slow (about 90 s of CPU: 118 records x 3 speeds); skipped by
-name when the data is absent; the records are read where they are."""
+HIT-SM) as ``bearing-ros bench-real --json`` gives them: whole records judged by their fault
+lines, at the stated speed and with it 3 % too high and too low, record 174 left out (its
+README: doubtful). Slow (about 90 s of CPU: 118 records x 3 speeds); skipped by name when the
+data is absent; the records are read where they are."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from collections import Counter
 
 import pytest
 
-from bearing_ros.analysis.diagnostics import analyze
-
-from real_records import records
-
 pytestmark = pytest.mark.slow
 
-SPEEDS = {"stated": 1.0, "+3%": 1.03, "-3%": 0.97}
+SPEEDS = ("stated", "+3%", "-3%")
 FAULTS = ("outer", "inner", "ball")
 
 TARGET = {  # (rig, condition): (n, none, outer, inner, ball, unknown) at every speed
@@ -40,52 +40,75 @@ CROSS = {"outer": (21, 5, 15, 0, 1, 0), "inner": (10, 6, 0, 4, 0, 0),
 """CWRU's other-bearing channel judged with the faulted bearing's geometry (own rows)."""
 
 
+def rig(key: str) -> str:
+    """cwru, hit_sq (SpectraQuest) or hit_sb (the self-built rig) of a record's key."""
+    folder, record = key.split(":")[:2]
+    return folder if folder == "cwru" else "hit_sq" if record.startswith("SQ") else "hit_sb"
+
+
 @pytest.fixture(scope="module")
-def calls(data_dir) -> dict:
-    recs = [r for r in records(data_dir) if r.role != "excluded"]
-    if not recs:
+def bench(data_dir) -> dict:
+    folders = [data_dir / f for f in ("cwru", "hit_sm")
+               if (data_dir / f / "manifest.csv").is_file()]
+    if len(folders) < 2:
         pytest.skip(f"no real records (cwru/, hit_sm/) under {data_dir}")
-    out = {}
-    for r in recs:
-        x = r.samples()
-        out[r] = {s: analyze(x, r.fs_hz, r.bearing, r.rpm * f).decision for s, f in
-                  SPEEDS.items()}
-    return out
+    done = subprocess.run([sys.executable, "-m", "bearing_ros.cli", "bench-real",
+                           *map(str, folders), "--rpm-off", "3", "--rpm-off", "-3",
+                           "--exclude", "cwru:174", "--channel-policy", "all", "--json"],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
 
 
-def table(calls: dict, rig: str, role: str, condition: str, speed: str) -> tuple[int, ...]:
-    got = Counter(d[speed].fault for r, d in calls.items()
-                  if r.rig == rig and r.role == role and r.condition == condition)
+def table(bench: dict, rig_name: str, role: str, condition: str, speed: str) -> tuple[int, ...]:
+    got = Counter(r["calls"][speed]["fault"] for r in bench["records"]
+                  if rig(r["key"]) == rig_name and r["role"] == role
+                  and r["condition"] == condition)
     return (sum(got.values()),) + tuple(got[c] for c in ("none",) + FAULTS + ("unknown",))
 
 
+def test_every_record_judged(bench) -> None:
+    assert bench["problems"] == []
+    assert bench["excluded"] == ["cwru:174:DE", "cwru:174:FE"]
+    assert len(bench["records"]) == 92 + 26
+
+
 @pytest.mark.parametrize("speed", SPEEDS)
-def test_target_tables(calls, speed: str) -> None:
-    for (rig, condition), expected in TARGET.items():
-        assert table(calls, rig, "target", condition, speed) == expected, (rig, condition)
+def test_target_tables(bench, speed: str) -> None:
+    for (rig_name, condition), expected in TARGET.items():
+        assert table(bench, rig_name, "target", condition, speed) == expected, (rig_name,
+                                                                                 condition)
 
 
-def test_healthy_records_get_no_fault_call(calls) -> None:
-    healthy = [(r, d) for r, d in calls.items() if r.condition == "normal"]
+def test_the_folder_tables_sum_the_records(bench) -> None:
+    rows = {(t["folder"], t["role"], t["condition"]): t for t in bench["tables"]}
+    outer = rows[("cwru", "target", "outer")]
+    assert (outer["n"], outer["right"], outer["calls"]["outer"]) == (22, 19, 19)
+    assert outer["kept"] == {"+3%": 22, "-3%": 22}
+    assert rows[("hit_sm", "target", "normal")]["false_alarms"] == 0
+
+
+def test_healthy_records_get_no_fault_call(bench) -> None:
+    healthy = [r for r in bench["records"] if r["condition"] == "normal"]
     assert len(healthy) == 1 + sum(HEALTHY_HIT.values())
-    for r, d in healthy:
-        assert all(d[s].fault not in FAULTS for s in SPEEDS), (r.key, d["stated"].summary)
+    for r in healthy:
+        assert all(r["calls"][s]["fault"] not in FAULTS for s in SPEEDS), r["key"]
 
 
-def test_three_percent_off_keeps_the_call_and_never_gives_another_fault(calls) -> None:
-    targets = [(r, d) for r, d in calls.items() if r.role == "target"]
+def test_three_percent_off_keeps_the_call_and_never_gives_another_fault(bench) -> None:
+    targets = [r for r in bench["records"] if r["role"] == "target"]
     assert len(targets) == 74
     for s in ("+3%", "-3%"):
-        same = sum(d[s].fault == d["stated"].fault for _, d in targets)
+        same = sum(r["calls"][s]["fault"] == r["calls"]["stated"]["fault"] for r in targets)
         assert same >= 73, s  # >= 95 %: 71
-        for r, d in targets:
-            if d[s].fault in FAULTS:
-                assert d[s].fault == d["stated"].fault, (r.key, s)
-    changed = [(r.key, s) for r, d in targets for s in ("+3%", "-3%")
-               if d[s].fault != d["stated"].fault]
-    assert changed == [("hit_sb:SB_Normal_900:ve", "-3%")]
+        for r in targets:
+            if r["calls"][s]["fault"] in FAULTS:
+                assert r["calls"][s]["fault"] == r["calls"]["stated"]["fault"], (r["key"], s)
+    changed = [(r["key"], s) for r in targets for s in ("+3%", "-3%")
+               if r["calls"][s]["fault"] != r["calls"]["stated"]["fault"]]
+    assert changed == [("hit_sm:SB_Normal_900:vertical", "-3%")]
 
 
-def test_the_other_bearings_channel(calls) -> None:
+def test_the_other_bearings_channel(bench) -> None:
     for condition, expected in CROSS.items():
-        assert table(calls, "cwru", "cross", condition, "stated") == expected, condition
+        assert table(bench, "cwru", "cross", condition, "stated") == expected, condition
