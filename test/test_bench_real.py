@@ -115,3 +115,24 @@ def test_a_folder_without_a_manifest_is_one_line(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no manifest.csv" in err
     assert main(["bench-real", str(tmp_path), "--rpm-off", "0"]) == 2
+
+
+def test_with_the_model_records_in_g_are_judged_and_others_not(folder, monkeypatch) -> None:
+    """--model: the monitor's call (here on the coarse bank) beside the lines' for records in g;
+    a record whose units are not stated has no call with the model."""
+    import bearing_ros.bench.real as real
+    from monitor_support import coarse_calibrator
+
+    monkeypatch.setattr(real, "_calibrator", lambda model: coarse_calibrator())
+    text = (folder / "manifest.csv").read_text().splitlines()
+    keep = [HEADER.strip()] + [text[2], text[3].replace(",g,", ",not stated,")]
+    (folder / "manifest.csv").write_text("\n".join(keep) + "\n")
+    judged, problems = real.judge_folders([folder], model=real.ModelSettings())
+    assert problems == [] and not any(j.error for j in judged)
+    calls = {j.record.record: j.calls for j in judged}
+    assert set(calls["o1"]) == {"stated", "model"}
+    assert calls["o1"]["model"].fault == "outer"
+    assert set(calls["i1"]) == {"stated"}
+    rep = real.report(judged, problems, [], "faulted")
+    assert [(t["condition"], t["n"]) for t in rep["model_tables"]] == [("outer", 1)]
+    assert "with the model (at the stated speed):" in real.text(rep)

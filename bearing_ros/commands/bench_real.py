@@ -7,6 +7,8 @@ import argparse
 import json
 import os
 
+from .common import add_calibration_arguments
+
 
 def _factor(text: str) -> float:
     """``3`` (per cent) as the factor 1.03, ``-3`` as 0.97."""
@@ -42,6 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(repeatable: --rpm-off 3 --rpm-off -3)")
     p.add_argument("--exclude", action="append", default=[], metavar="RECORD",
                    help="leave out a record (its name, or FOLDER:NAME; repeatable)")
+    p.add_argument("--model", action="store_true",
+                   help="also judge each record as the monitor does by default (with the "
+                        "paper rig's model: calibrates each operating point on first use, "
+                        "cached; records whose units are not g or m/s^2 are left out)")
+    add_calibration_arguments(p)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                    help="processes judging records (default: every core)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -49,11 +56,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bench.real import judge_folders, report, text
+    from ..bench.real import ModelSettings, judge_folders, report, text
 
     if args.workers < 1:
         raise ValueError("--workers must be at least 1")
-    judged, problems = judge_folders(args.folders, args.rpm_off, args.exclude, args.workers)
+    model = ModelSettings(args.calibration_cache, args.surface, args.exact_rig) \
+        if args.model else None
+    judged, problems = judge_folders(args.folders, args.rpm_off, args.exclude, args.workers,
+                                     model)
     rep = report(judged, problems, args.rpm_off, args.channel_policy)
     print(json.dumps(rep) if args.json else text(rep))
     return 0

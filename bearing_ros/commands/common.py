@@ -164,11 +164,7 @@ def calibrator_from_args(args: argparse.Namespace) -> Calibrator:
     Raises:
         ValueError: for a surface file that cannot be used (one line).
     """
-    from ..analysis.calibration import EXACT_RIG, CalibrationSettings, Calibrator
-    from ..analysis.calibration.store import open_store
-    from ..analysis.calibration.surface import named_surface
+    from ..analysis.calibration import open_calibrator
 
-    settings = EXACT_RIG if args.exact_rig else CalibrationSettings()
-    return Calibrator(settings, store=open_store(args.calibration_cache),
-                      surface=named_surface(args.surface))
+    return open_calibrator(args.calibration_cache, args.surface, args.exact_rig)
 

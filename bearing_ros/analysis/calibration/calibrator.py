@@ -181,3 +181,19 @@ class Calibrator:
             while len(self._mixtures) > RECENT_MIXTURES:
                 self._mixtures.popitem(last=False)
         return mixture
+
+
+def open_calibrator(cache: str = "", surface: str = "", exact_rig: bool = False) -> Calibrator:
+    """The calibrator that ``--calibration-cache`` (``cache``, see :func:`~.store.open_store`),
+    ``--surface`` (``surface``, see :func:`~.surface.named_surface`) and ``--exact-rig``
+    (:data:`~.settings.EXACT_RIG`) name.
+
+    Raises:
+        SurfaceError: for a surface file that cannot be used (one line).
+    """
+    from .settings import EXACT_RIG
+    from .store import open_store
+    from .surface import named_surface
+
+    return Calibrator(EXACT_RIG if exact_rig else CalibrationSettings(),
+                      store=open_store(cache), surface=named_surface(surface))
