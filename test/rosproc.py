@@ -118,17 +118,23 @@ class NodeProcess:
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 20.0) -> int:
         """Send ``sig`` (if still running) and wait; return the exit status. A process that
-        does not exit within ``timeout`` seconds is killed and fails the test."""
+        does not exit within ``timeout`` seconds is sent SIGUSR1 (a node prints its threads'
+        stacks), killed a second later and fails the test, its output holding the stacks."""
         if self.proc.poll() is None:
             self.signal = sig
             self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
+                self.proc.send_signal(signal.SIGUSR1)  # the node prints its threads' stacks
+                try:
+                    self.proc.wait(timeout=1.0)
+                except subprocess.TimeoutExpired:
+                    pass
                 self.proc.kill()
                 self.proc.wait()
                 raise AssertionError(f"{self.name} ignored signal {sig} for {timeout:g} s "
-                                     f"(killed):\n{self.output()}") from None
+                                     f"(stacks, then killed):\n{self.output()}") from None
         self._log.close()
         return self.proc.returncode
 

@@ -117,3 +117,30 @@ def test_a_log_without_vibration_gives_no_happy_summary(tmp_path, capsys) -> Non
                             "recorder never got the stream (see its lines above)\n")
     with pytest.raises(ValueError, match="holds no vibration chunk"):
         _summary(path, 3, False, None)
+
+
+def test_a_child_that_does_not_stop_shows_its_stacks_and_is_killed(monkeypatch, capfd) -> None:
+    """A node that ignores SIGINT (a hang in its shutdown) is sent SIGUSR1 before it is killed:
+    its stacks (faulthandler, as :func:`bearing_ros.nodes.common.run` registers it) show where it
+    hangs."""
+    import subprocess
+    import sys
+
+    from bearing_ros.commands import demo
+
+    monkeypatch.setattr(demo, "STOP_WAIT_S", 1.0)
+    code = ("import faulthandler, signal, sys, time\n"
+            "signal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+            "faulthandler.register(signal.SIGUSR1, all_threads=True)\n"
+            "print('up', flush=True)\n"
+            "def stuck_in_shutdown():\n"
+            "    time.sleep(60)\n"
+            "stuck_in_shutdown()\n")
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline() == "up\n"
+    demo._stop({"simulator": child})
+    err = capfd.readouterr().err
+    assert "demo: simulator did not stop on SIGINT; its stacks, then killing it" in err
+    assert "stuck_in_shutdown" in err
+    assert child.returncode == -9
+    assert "demo: simulator exited with status -9" in err

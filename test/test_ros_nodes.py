@@ -430,6 +430,25 @@ def test_player_loops_and_sigterm_closes_cleanly(tmp_path) -> None:
     assert not log.truncated and log.metadata["message_count"] == len(copied) >= 10
 
 
+def test_sigusr1_prints_a_nodes_stacks_and_it_goes_on(tmp_path) -> None:
+    """SIGUSR1 (what the demo and these tests send a node that does not stop, before killing
+    it) prints every thread's stack; the node goes on and still stops cleanly on SIGINT."""
+    source = tmp_path / "one.mcap"
+    with mcap_io.McapLogWriter(source) as writer:
+        writer.add_topic("/usr1_test", "std_msgs/msg/String", [mcap_io.QosProfile()])
+        writer.write("/usr1_test", serialize_message(String(data="0")), 10**9)
+    with separate_domain(), Probe() as probe, NodeSet(tmp_path) as nodes:
+        player = nodes.start("player", "-p", f"file:={source}", "-p", "loop:=true")
+        probe.spin_until(lambda: probe.node.count_publishers("/usr1_test") >= 1, 60,
+                         "the player's topic")
+        player.proc.send_signal(signal.SIGUSR1)
+        probe.spin_until(lambda: "most recent call first" in player.output(), 10,
+                         "the player's stacks")
+        assert "spin_once" in player.output()  # the main thread, in the executor
+        assert player.proc.poll() is None
+        assert player.stop(signal.SIGINT) == 0, player.output()
+
+
 def test_speed_ramp_speed_topic_and_growing_spall(tmp_path) -> None:
     """A new rpm is reached over rpm_ramp_s: vibration/speed carries every sample's speed (the
     ramp, linear, as long as asked), the metadata the profile that gives it; a ball spall is

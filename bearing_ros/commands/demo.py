@@ -106,19 +106,30 @@ def recorded_topics() -> tuple[str, ...]:
             SET_CLEARANCE_TOPIC.replace("~", "/simulator"))
 
 
+STOP_WAIT_S = 15.0
+"""How long a node may take to stop after SIGINT, s."""
+
+
 def _stop(children: dict[str, subprocess.Popen]) -> None:
-    """SIGINT to every child still running, then wait; one that does not stop is killed (also
-    when Ctrl-C comes again meanwhile: no child is left behind). A child that did not end with
-    status 0 is named on stderr (its own messages above say why)."""
+    """SIGINT to every child still running, then wait; one that does not stop is sent SIGUSR1
+    (it prints its threads' stacks: where it hangs) and killed a second later (also when Ctrl-C
+    comes again meanwhile, without the stacks: no child is left behind). A child that did not end
+    with status 0 is named on stderr (its own messages above say why)."""
     for child in children.values():
         if child.poll() is None:
             child.send_signal(signal.SIGINT)
     for name, child in children.items():
         try:
-            child.wait(timeout=15)
+            child.wait(timeout=STOP_WAIT_S)
         except (subprocess.TimeoutExpired, KeyboardInterrupt) as exc:
             if isinstance(exc, subprocess.TimeoutExpired):
-                print(f"demo: {name} did not stop on SIGINT; killing it", file=sys.stderr)
+                print(f"demo: {name} did not stop on SIGINT; its stacks, then killing it",
+                      file=sys.stderr, flush=True)
+                child.send_signal(signal.SIGUSR1)
+                try:
+                    child.wait(timeout=1.0)
+                except subprocess.TimeoutExpired:
+                    pass
             child.kill()
             child.wait()
     for name, child in children.items():

@@ -10,6 +10,7 @@ import importlib
 import inspect
 import math
 import os
+import faulthandler
 import signal
 import sys
 import threading
@@ -312,7 +313,9 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM or the node finishes.
 
     rclpy's own signal handlers are replaced so that the context stays valid while the node
-    shuts down (a recorder still drains and closes its file). A node that cannot start (bad
+    shuts down (a recorder still drains and closes its file). SIGUSR1 prints every thread's stack
+    to stderr (:mod:`faulthandler`; the demo sends it to a node that does not stop before it
+    kills it, so a hang in the shutdown shows where it hangs). A node that cannot start (bad
     parameter values, an unreadable ``--params-file``, ROS arguments rcl refuses) prints one line
     (:func:`bearing_ros.errors.one_line`) and returns 2; otherwise the node's ``exit_code``.
     """
@@ -325,6 +328,7 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set())
                 for sig in (signal.SIGINT, signal.SIGTERM)}
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     node = executor = None
     try:
         try:
@@ -351,3 +355,4 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        faulthandler.unregister(signal.SIGUSR1)
