@@ -202,16 +202,16 @@ class OutputChain:
     def _daq_noises(self, n: int) -> np.ndarray:
         """The machine force (rows 0-1, N) and the sensor noise (rows 2-3, m/s^2) of the next
         n samples, white through the DAQ filter (zeros where off: not drawn)."""
-        if not np.any(self._sigmas):
-            return np.zeros((4, n))
-        white = np.zeros((4, n))
-        if self._sigmas[0] > 0:
-            white[:2] = self._machine_rng.standard_normal((n, 2)).T
-        if self._sigmas[2] > 0:
-            white[2:] = self._noise_rng.standard_normal((n, 2)).T
-        full = np.concatenate([self._history, white * self._sigmas[:, None]], axis=1)
-        self._history = full[:, n:]
-        return np.stack([np.convolve(row, self._taps, "valid") for row in full])
+        out = np.zeros((4, n))
+        for rows, rng in ((slice(0, 2), self._machine_rng), (slice(2, 4), self._noise_rng)):
+            sigma = self._sigmas[rows.start]
+            if sigma > 0:  # (a source that is off is neither drawn nor filtered)
+                white = rng.standard_normal((n, 2)).T * sigma
+                full = np.concatenate([self._history[rows], white], axis=1)
+                self._history[rows] = full[:, n:]
+                for i, row in enumerate(full):
+                    out[rows.start + i] = np.convolve(row, self._taps, "valid")
+        return out
 
     def _shaft_forces(self, first: int, n: int, profile: SpeedProfile) -> np.ndarray:
         """1x and 2x forces at samples first .. first + n - 1, N (2, n)."""
