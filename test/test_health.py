@@ -232,6 +232,18 @@ def test_a_live_load_change_is_followed_without_a_gap() -> None:
 
 
 @pytest.mark.slow
+def test_healthy_records_over_the_datasets_ranges() -> None:
+    """Issue 20: healthy records at 900-1800 rpm, 800-3200 N and 0-100 um with the default
+    calibration (the model's own rig: a self-consistency check): none called a fault (the
+    target is <= 1 %; the lines alone call some, which the varying-compliance check tells)."""
+    from bearing_ros.bench.monitor import run_healthy
+
+    summary = run_healthy(B6206, cal.Calibrator(store=store.open_store()))
+    assert summary["normal_cases"] == 36
+    assert summary["false_alarms"] == 0, summary["fault_wrong"]
+
+
+@pytest.mark.slow
 def test_accuracy_grid() -> None:
     """The self-consistency grid with the default calibration (minutes, banks made on demand:
     the grid's noise is not the surface's): every fault right, >= 95 % of true values inside

@@ -14,6 +14,12 @@ is simulated with sensor noise (seed and start time differ from the calibration'
 accuracy and, per condition, the clearance mean absolute error and the share of true values inside
 the reported interval.
 
+With ``--healthy``: healthy records over the datasets' ranges (:data:`HEALTHY_POINTS`: 900-1800
+rpm, 800-3200 N; clearances 0-100 um), judged as in the grid: the share the monitor calls a fault
+and the share the lines alone call one (a healthy bearing with clearance shows ball-pass lines
+that only the model's varying-compliance check tells from a spall). Records of the model's own
+rig: a self-consistency check.
+
 With ``--carry``: rigs off the model, without and with a healthy baseline carried across load,
 speed and condition (:mod:`bearing_ros.bench.carry`).
 """
@@ -47,6 +53,9 @@ UPDATE_NOISE_RMS = 1.0
 """Sensor noise of the update bench's record, m/s^2 (the default calibration's)."""
 GRID_SETTLE_S = 0.55
 GRID_SEED = 777
+HEALTHY_POINTS = ((900.0, 800.0), (1100.0, 2400.0), (1350.0, 1600.0), (1800.0, 3200.0))
+"""(rpm, load N) of the healthy bench: the corners and the middle of the datasets' ranges."""
+FAULT_CALLS = ("outer", "inner", "ball")
 EXPECTED_FAULT = {"normal": "none", "outer": "outer", "inner": "inner"}
 BENCH_CONDITIONS = tuple(EXPECTED_FAULT)
 """The conditions of the monitor's grid (those with an expected call above)."""
@@ -65,6 +74,7 @@ class CaseResult:
     estimate_um: float
     low_um: float
     high_um: float
+    line_fault: str = ""
 
     @property
     def fault_right(self) -> bool:
@@ -108,21 +118,28 @@ def evaluate_point(bearing: Bearing, calibrator: Calibrator, rpm: float, load_n:
                                   calibrator=calibrator)
         out.append(CaseResult(rpm, load_n, condition, clearance, report.fault,
                               report.fault_confidence, report.clearance_um,
-                              report.clearance_um_low, report.clearance_um_high))
+                              report.clearance_um_low, report.clearance_um_high,
+                              report.line_fault))
     return out
 
 
 def summarize(results: Sequence[CaseResult]) -> dict[str, object]:
     """Fault accuracy overall; per condition the cases without a clearance, and over those with
     one the clearance MAE, largest error, coverage and mean interval width."""
+    normal = [r for r in results if r.condition == "normal"]
     summary: dict[str, object] = {
         "cases": len(results),
         "fault_accuracy": sum(r.fault_right for r in results) / len(results),
         "fault_wrong": [f"{r.condition} {r.clearance_um:g} um {r.rpm:g} rpm {r.load_n:g} N -> "
                         f"{r.fault}" for r in results if not r.fault_right],
+        "normal_cases": len(normal),
+        "false_alarms": sum(r.fault in FAULT_CALLS for r in normal),
+        "line_false_alarms": sum(r.line_fault in FAULT_CALLS for r in normal),
     }
     for condition in BENCH_CONDITIONS:
         every = [r for r in results if r.condition == condition]
+        if not every:
+            continue
         rows = [r for r in every if np.isfinite(r.estimate_um)]
         summary[f"no_estimate_{condition}"] = len(every) - len(rows)
         if not rows:
@@ -148,6 +165,23 @@ def run_grid(bearing: Bearing, calibrator: Calibrator, **mismatch: float) -> dic
     summary.update({"bearing": bearing.name, "rpm": list(GRID_RPM), "load_n": list(GRID_LOAD_N),
                     "clearance_um": list(GRID_CLEARANCE_UM), "noise_rms": GRID_NOISE_RMS,
                     "duration_s": GRID_DURATION_S, **mismatch,
+                    "wall_s": time.perf_counter() - t0})
+    return summary
+
+
+def run_healthy(bearing: Bearing, calibrator: Calibrator) -> dict[str, object]:
+    """The healthy bench (see the module docstring)."""
+    results: list[CaseResult] = []
+    t0 = time.perf_counter()
+    for rpm, load in HEALTHY_POINTS:
+        results += evaluate_point(bearing, calibrator, rpm, load, ("normal",), GRID_CLEARANCE_UM)
+    summary = summarize(results)
+    summary.update({"bearing": bearing.name, "points_rpm_load_n": [list(p) for p in HEALTHY_POINTS],
+                    "clearance_um": list(GRID_CLEARANCE_UM), "noise_rms": GRID_NOISE_RMS,
+                    "duration_s": GRID_DURATION_S,
+                    "line_false_alarm_cases": [f"{r.clearance_um:g} um {r.rpm:g} rpm "
+                                               f"{r.load_n:g} N" for r in results
+                                               if r.line_fault in FAULT_CALLS],
                     "wall_s": time.perf_counter() - t0})
     return summary
 

@@ -31,6 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "without a baseline and with a healthy one carried to other loads, "
                         "speeds and conditions; honest and answered shares, MAE, interval width "
                         "(about 700 records of 4 s; minutes on 2 cores, judged on the surface)")
+    p.add_argument("--healthy", action="store_true",
+                   help="healthy records at 900-1800 rpm, 800-3200 N, 0-100 um: the share the "
+                        "monitor calls a fault, and the lines alone (36 records; minutes with a "
+                        "cold cache)")
     p.add_argument("--diagnosis", action="store_true",
                    help="run the fault-call grid: ball/outer/inner, steady 900-1800 rpm and "
                         "run-ups/coast-downs 900 <-> 1800 rpm in 4 s, noise 1 m/s^2")
@@ -51,13 +55,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..bench.diagnosis import run_diagnosis_grid, table  # numba
     from ..bench.carry import run_carry
-    from ..bench.monitor import run_grid, run_update_bench
+    from ..bench.monitor import run_grid, run_healthy, run_update_bench
     from ..physics.bearing import get_bearing
 
     if args.updates < 1:
         raise ValueError(f"--updates must be at least 1, got {args.updates}")
     bearing = get_bearing("6206")
-    chosen = [f"--{name}" for name in ("grid", "diagnosis", "carry") if getattr(args, name)]
+    chosen = [f"--{name}" for name in ("grid", "diagnosis", "carry", "healthy")
+              if getattr(args, name)]
     if len(chosen) > 1:
         raise ValueError(f"{' and '.join(chosen)} are separate benchmarks: give one")
     if args.diagnosis:
@@ -71,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     calibrator = calibrator_from_args(args)
     if args.carry:
         result = run_carry(bearing, calibrator)
+    elif args.healthy:
+        result = run_healthy(bearing, calibrator)
     elif args.grid:
         result = run_grid(bearing, calibrator, cage_slip=args.cage_slip,
                           defect_width_mm=args.defect_width_mm,
