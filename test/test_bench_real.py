@@ -136,3 +136,32 @@ def test_with_the_model_records_in_g_are_judged_and_others_not(folder, monkeypat
     rep = real.report(judged, problems, [], "faulted")
     assert [(t["condition"], t["n"]) for t in rep["model_tables"]] == [("outer", 1)]
     assert "with the model (at the stated speed):" in real.text(rep)
+
+
+def test_holdout_chooses_the_most_right_then_the_defaults(folder) -> None:
+    from bearing_ros.bench.holdout import GRID, choose, settings
+
+    records, _ = read_folder(folder)
+    outer = next(r for r in records if r.condition == "outer" and r.role == "target")
+    default = (3, 0.5, 1.5)
+    assert set(GRID) == {"bands", "impact_depth", "depth_ratio"} and default in settings()
+    flat = {s: "none" for s in settings()}
+    assert choose([(outer, flat)]) == default  # all equal: the defaults
+    better = (6, 0.3, 3.0)
+    assert choose([(outer, {**flat, better: "outer"})]) == better
+
+
+def test_holdout_leaves_each_rig_out(folder, tmp_path, capsys) -> None:
+    other = tmp_path / "other"
+    other.mkdir()
+    for name in ("normal.npy", "outer.npy"):
+        (other / name).write_bytes((folder / name).read_bytes())
+    lines = (folder / "manifest.csv").read_text().splitlines()
+    (other / "manifest.csv").write_text("\n".join([lines[0], lines[1], lines[2]]) + "\n")
+    assert main(["bench-real", str(folder), str(other), "--holdout", "--json",
+                 "--workers", "1"]) == 0
+    rows = json.loads(capsys.readouterr().out)["holdout"]
+    assert [(h["held_out"], h["trained_on"]) for h in rows] == [("other", ["rig"]),
+                                                                ("rig", ["other"])]
+    assert rows[0]["conditions"]["outer"] == {"n": 1, "right_chosen": 1, "right_default": 1}
+    assert rows[1]["train_n"] == 2 and set(rows[1]["conditions"]) == {"normal", "outer", "inner"}

@@ -1,7 +1,7 @@
 """Issue 20's tables (research r20, section 4) on every real record of the shared data (CWRU,
-HIT-SM) as ``bearing-ros bench-real --json`` gives them: whole records judged by their fault
-lines, at the stated speed and with it 3 % too high and too low, record 174 left out (its
-README: doubtful). Slow (about 90 s of CPU: 118 records x 3 speeds); skipped by name when the
+HIT-SM) as ``bearing-ros bench-real --holdout --json`` gives them: whole records judged by their
+fault lines, at the stated speed and with it 3 % too high and too low, record 174 left out (its
+README: doubtful), and the constants chosen on one rig applied to the other. Slow (about 90 s of CPU: 118 records x 3 speeds); skipped by name when the
 data is absent; the records are read where they are."""
 
 from __future__ import annotations
@@ -54,7 +54,8 @@ def bench(data_dir) -> dict:
         pytest.skip(f"no real records (cwru/, hit_sm/) under {data_dir}")
     done = subprocess.run([sys.executable, "-m", "bearing_ros.cli", "bench-real",
                            *map(str, folders), "--rpm-off", "3", "--rpm-off", "-3",
-                           "--exclude", "cwru:174", "--channel-policy", "all", "--json"],
+                           "--exclude", "cwru:174", "--channel-policy", "all", "--holdout",
+                           "--json"],
                           capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
@@ -112,3 +113,15 @@ def test_three_percent_off_keeps_the_call_and_never_gives_another_fault(bench) -
 def test_the_other_bearings_channel(bench) -> None:
     for condition, expected in CROSS.items():
         assert table(bench, "cwru", "cross", condition, "stated") == expected, condition
+
+
+def test_leave_one_rig_out_keeps_the_defaults(bench) -> None:
+    """The constants chosen on CWRU alone and on HIT-SM alone are the defaults (docs/monitor.md:
+    no setting of the grid calls more of either rig's records right)."""
+    rows = {h["held_out"]: h for h in bench["holdout"]}
+    assert set(rows) == {"cwru", "hit_sm"}
+    for h in rows.values():
+        assert h["chosen"] == {"bands": 3, "impact_depth": 0.5, "depth_ratio": 1.5}
+        assert h["train_right_chosen"] == h["train_right_default"]
+    assert (rows["cwru"]["train_right_chosen"], rows["cwru"]["train_n"]) == (23, 26)
+    assert (rows["hit_sm"]["train_right_chosen"], rows["hit_sm"]["train_n"]) == (34, 48)

@@ -90,6 +90,9 @@ class Analysis:
     shaft: Shaft = KNOWN
     """The shaft search of the window (:func:`~bearing_ros.analysis.speed.find_shaft`; known
     with a speed channel): a stream reuses its wide search (``analyze(..., wide=)``)."""
+    evidence: Evidence | None = None
+    """The families' evidence the decision was made on (:func:`~bearing_ros.analysis.decision.
+    decide` of it with other decision settings gives their call)."""
 
 
 def min_duration_s(freqs: FaultFrequencies, config: DiagnosticsConfig) -> float:
@@ -193,4 +196,4 @@ def analyze(x: np.ndarray, fs_hz: float, bearing: Bearing, rpm: float,
         features[f"{name}_ratio"] = line.ratio
     measured = fault_frequencies(bearing, speed * nominal.fr_hz * 60.0)
     return Analysis(features, lines, decision, (float(band[0]), float(band[1])), source[row],
-                    spectrum, ses, measured, x.size, tracked, shaft)
+                    spectrum, ses, measured, x.size, tracked, shaft, ev)

@@ -213,6 +213,9 @@ def text(rep: dict) -> str:
     lines = _table_text(rep["tables"], rep["offsets"])
     if rep["model_tables"]:
         lines += ["with the model (at the stated speed):"] + _table_text(rep["model_tables"], [])
+    if rep.get("holdout"):
+        from .holdout import holdout_text
+        lines += ["leave one rig out:"] + holdout_text(rep["holdout"])
     if rep["excluded"]:
         lines.append(f"excluded: {', '.join(rep['excluded'])}")
     lines += [f"problem: {p}" for p in rep["problems"]]

@@ -44,6 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(repeatable: --rpm-off 3 --rpm-off -3)")
     p.add_argument("--exclude", action="append", default=[], metavar="RECORD",
                    help="leave out a record (its name, or FOLDER:NAME; repeatable)")
+    p.add_argument("--holdout", action="store_true",
+                   help="also leave one rig out: the constants chosen on real records (bands, "
+                        "impact_depth, depth_ratio) chosen again on the other rigs' records and "
+                        "applied to it (rigs: the manifest's rig column, else the folder)")
     p.add_argument("--model", action="store_true",
                    help="also judge each record as the monitor does by default (with the "
                         "paper rig's model: calibrates each operating point on first use, "
@@ -65,5 +69,9 @@ def run(args: argparse.Namespace) -> int:
     judged, problems = judge_folders(args.folders, args.rpm_off, args.exclude, args.workers,
                                      model)
     rep = report(judged, problems, args.rpm_off, args.channel_policy)
+    if args.holdout:
+        from ..bench.holdout import holdout
+
+        rep["holdout"] = holdout([j.record for j in judged if not j.error], args.workers)
     print(json.dumps(rep) if args.json else text(rep))
     return 0
