@@ -1,8 +1,8 @@
 """Issue 20's tables (research r20, section 4) on every real record of the shared data (CWRU,
 HIT-SM) as ``bearing-ros bench-real --holdout --json`` gives them: whole records judged by their
 fault lines, at the stated speed and with it 3 % too high and too low, record 174 left out (its
-README: doubtful), and the constants chosen on one rig applied to the other. Slow (about 90 s of CPU: 118 records x 3 speeds); skipped by name when the
-data is absent; the records are read where they are."""
+README: doubtful), and the constants chosen on one rig applied to the other. Slow (about 60 s
+on 2 cores); skipped by name when the data is absent; the records are read where they are."""
 
 from __future__ import annotations
 
