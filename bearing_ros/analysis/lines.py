@@ -129,25 +129,28 @@ class LineField:
 
     def _population(self, out: np.ndarray | None) -> None:
         """Per row the local maxima of the bins in range not in ``out`` (rows x bins; a line
-        leaks into its neighbour bins: it is one line); ``n`` the bins in range."""
+        leaks into its neighbour bins: it is one line), ascending at the end of the row of
+        ``sorted`` (-inf before them); ``n`` the bins in range."""
         lo, hi = self.lo, self.hi
         seg = self.q[:, lo - 1:hi + 1]
         vals = seg[:, 1:-1]
         keep = (vals >= seg[:, :-2]) & (vals >= seg[:, 2:])
         if out is not None:
             keep &= ~out[:, lo:hi]
-        rows = self.q.shape[0]
-        self.sorted = [np.sort(vals[b][keep[b]]) for b in range(rows)]
+        rows, width = vals.shape
+        self.sorted = np.sort(np.where(keep, vals, -np.inf), axis=1)
+        size = keep.sum(axis=1)
         self.n = np.full(rows, max(1, hi - lo)) if out is None else \
             np.maximum(1, hi - lo - out[:, lo:hi].sum(axis=1))
-        self.q_t, self.s_t, self.beta = np.zeros(rows), np.zeros(rows), np.ones(rows)
-        for b, s in enumerate(self.sorted):
-            k = max(5, int(round(POT_SHARE * s.size)))
-            k = min(k, max(1, s.size - 1))
-            self.q_t[b] = float(s[-k - 1]) if s.size > k else 0.0
-            self.s_t[b] = k / self.n[b]
-            if s.size:
-                self.beta[b] = max(1.0, float(np.median(s[-k:] - self.q_t[b])) / LN2)
+        k = np.minimum(np.maximum(5, np.rint(POT_SHARE * size).astype(int)),
+                       np.maximum(1, size - 1))
+        r = np.arange(rows)
+        self.q_t = np.where(size > k, self.sorted[r, np.maximum(width - k - 1, 0)], 0.0)
+        self.s_t = k / self.n
+        # the median excess of the top k: the mean of its middle two (one, twice, for an odd k)
+        mid = (self.sorted[r, width - k + (k - 1) // 2] - self.q_t) \
+            + (self.sorted[r, width - k + k // 2] - self.q_t)
+        self.beta = np.where(size > 0, np.maximum(1.0, mid / 2 / LN2), 1.0)
 
     def without(self, bins: np.ndarray) -> "LineField":
         """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
@@ -157,15 +160,32 @@ class LineField:
         return out
 
     def tail(self, q: np.ndarray) -> np.ndarray:
-        """``S(q)`` of each row for ``q`` (rows x ...): the empirical share of lines at least
-        ``q``, the exponential beyond the top :data:`POT_SHARE`."""
-        out = np.empty(q.shape)
-        for b, s in enumerate(self.sorted):
-            above = s.size - np.searchsorted(s, q[b], side="left")
-            emp = np.maximum(above, 1) / self.n[b]
-            pot = self.s_t[b] * np.exp(-np.maximum(q[b] - self.q_t[b], 0.0) / self.beta[b])
-            out[b] = np.where(q[b] > self.q_t[b], np.minimum(pot, emp), emp)
-        return out
+        """``S(q)`` of each row for ``q`` (rows x ..., at least 0): the empirical share of lines
+        at least ``q``, the exponential beyond the top :data:`POT_SHARE`."""
+        width = self.sorted.shape[1]
+        above = np.empty(q.shape, dtype=int)
+        for b, s in enumerate(self.sorted):  # (the -inf before the lines are below every q)
+            above[b] = width - np.searchsorted(s, q[b], side="left")
+        shape = (-1,) + (1,) * (q.ndim - 1)
+        q_t = self.q_t.reshape(shape)
+        emp = np.maximum(above, 1) / self.n.reshape(shape)
+        pot = self.s_t.reshape(shape) * np.exp(-np.maximum(q - q_t, 0.0)
+                                               / self.beta.reshape(shape))
+        return np.where(q > q_t, np.minimum(pot, emp), emp)
+
+    def _slots(self, first: np.ndarray, exclude: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The comb slots whose first bin is ``first`` (rows x ...): the stronger bin's ``q``
+        (of two equal, the first), that bin, its ``u`` and ``-ln u``; ``exclude``: bins never a
+        line."""
+        r = np.arange(self.q.shape[0]).reshape((-1,) + (1,) * (first.ndim - 1))
+        v0, v1 = self.q[r, first], self.q[r, first + 1]
+        if exclude is not None:
+            v0, v1 = np.where(exclude[first], 0.0, v0), np.where(exclude[first + 1], 0.0, v1)
+        second = v1 > v0
+        qbest = np.where(second, v1, v0)
+        u = np.minimum(1.0, SLOT_BINS * self.tail(qbest))
+        return qbest, first + second, u, -np.log(np.maximum(u, 1e-300))
 
     def comb(self, family: str, multiples: np.ndarray, f0_hz: float,
              speed_lo: float | np.ndarray, speed_hi: float | np.ndarray,
@@ -184,20 +204,19 @@ class LineField:
             trials = 1.0
         else:
             step = df / (2.0 * top)
-            grid = np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo \
-                else np.array([speed_lo])
-            speeds = np.broadcast_to(grid, (rows, grid.size))
+            speeds = (np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo
+                      else np.array([speed_lo]))[None, :]
             trials = max(1.0, (speed_hi - speed_lo) * top / df)
-        first = np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int)
-        first = np.clip(first, 1, self.q.shape[1] - 2)
-        r = np.arange(rows)[:, None, None]
-        v0, v1 = self.q[r, first], self.q[r, first + 1]
-        if exclude is not None:
-            v0, v1 = np.where(exclude[first], 0.0, v0), np.where(exclude[first + 1], 0.0, v1)
-        second = v1 > v0  # (the first of two equal bins)
-        qbest, bins = np.where(second, v1, v0), first + second
-        u = np.minimum(1.0, SLOT_BINS * self.tail(qbest))
-        e = -np.log(np.maximum(u, 1e-300))
+        first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
+                        1, self.q.shape[1] - 2)
+        if speeds.shape[0] == rows:  # a slot each
+            qbest, bins, u, e = self._slots(first, exclude)
+        else:  # one grid for every row: each bin's slot once, then the grid's
+            start = int(first.min())
+            span = self._slots(np.broadcast_to(np.arange(start, int(first.max()) + 1),
+                                               (rows, first.max() + 1 - start)), exclude)
+            qbest, bins, u, e = (np.take(a, first[0] - start, axis=1) for a in span)
+            speeds = np.broadcast_to(speeds, (rows, speeds.shape[1]))
         if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
             top2 = np.sort(e, axis=2)[:, :, -2:]
             x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
