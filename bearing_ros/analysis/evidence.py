@@ -82,13 +82,21 @@ class Evidence:
         return best.comb.speed if best.log10_p <= math.log10(alpha) else 1.0
 
 
+def normalised_powers(powers: np.ndarray, df: float, nom: FaultFrequencies) -> np.ndarray:
+    """The normalised power (:func:`~bearing_ros.analysis.lines.normalised`) of each row of
+    ``powers`` (bin ``df`` Hz), over :data:`BACKGROUND_ORDERS` shaft orders."""
+    return normalised(powers, max(15, int(BACKGROUND_ORDERS * nom.fr_hz / df)))
+
+
 def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: FaultFrequencies,
                       shaft: Shaft, config: DiagnosticsConfig,
-                      anchor: tuple[float, float] | None = None) -> dict[str, FamilyEvidence]:
+                      anchor: tuple[float, float] | None = None,
+                      qs: np.ndarray | None = None) -> dict[str, FamilyEvidence]:
     """Every family's evidence (see the module docstring) in the bands of ``powers`` (rows)
     with mean squared envelope ``means``. The speed range: ``anchor`` (centre, half-width) where
     given, else ``family_slip`` around the measured shaft speed, else ``speed_search +
-    family_slip`` around the stated one. Where the shaft is measured its harmonics are masked."""
+    family_slip`` around the stated one. Where the shaft is measured its harmonics are masked.
+    ``qs``: :func:`normalised_powers` of ``powers``, where the caller has them."""
     fams = families(nom)
     fr = nom.fr_hz * shaft.speed
     if anchor is not None:
@@ -104,7 +112,8 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
     if shaft.found:  # known to half a bin at its top harmonic: k fr to k / H of that
         k = np.rint(freqs / fr)
         base_mask |= (k >= 1) & (np.abs(freqs - k * fr) <= 1.5 * df + k * 0.5 * df / 8)
-    qs = normalised(powers, max(15, int(BACKGROUND_ORDERS * nom.fr_hz / df)))
+    if qs is None:
+        qs = normalised_powers(powers, df, nom)
     f_hi = max(REFERENCE_HZ, 1.05 * max(f.multiples.max() * f.f0_hz for f in fams.values()) * hi)
     f_hi = min(f_hi, (n_bins - 2) * df)
     f_lo = 0.3 * nom.ftf_hz
@@ -176,7 +185,8 @@ def evidence_from_spectra(raw_shaft: Shaft, powers: np.ndarray, means: np.ndarra
     spectra. Without a measured shaft, the most significant family that stands out sets the
     others' speed (to half a slot at its top line); where the wide search found shaft lines
     elsewhere, the families are searched there too (the input check compares the two)."""
-    fams = envelope_evidence(powers, means, df, nom, raw_shaft, config)
+    qs = normalised_powers(powers, df, nom)
+    fams = envelope_evidence(powers, means, df, nom, raw_shaft, config, qs=qs)
     la = math.log10(config.alpha)
     if not raw_shaft.found:
         stand = [f for f, e in fams.items() if e.log10_p <= la]
@@ -185,11 +195,11 @@ def evidence_from_spectra(raw_shaft: Shaft, powers: np.ndarray, means: np.ndarra
             c = fams[lead].comb
             precision = 0.5 * df / float(c.freqs_hz.max())
             again = envelope_evidence(powers, means, df, nom, raw_shaft, config,
-                                      anchor=(c.speed, config.family_slip + precision))
+                                      anchor=(c.speed, config.family_slip + precision), qs=qs)
             again[lead] = fams[lead]
             fams = again
     ev = Evidence(raw_shaft, fams, nom)
     if not raw_shaft.found and raw_shaft.wide_log10_p <= la:
         there = Shaft(True, raw_shaft.wide_factor, raw_shaft.wide_log10_p)
-        ev.elsewhere = envelope_evidence(powers, means, df, nom, there, config)
+        ev.elsewhere = envelope_evidence(powers, means, df, nom, there, config, qs=qs)
     return ev

@@ -166,20 +166,24 @@ class LineField:
         above = np.empty(q.shape, dtype=int)
         for b, s in enumerate(self.sorted):  # (the -inf before the lines are below every q)
             above[b] = width - np.searchsorted(s, q[b], side="left")
-        shape = (-1,) + (1,) * (q.ndim - 1)
-        q_t = self.q_t.reshape(shape)
-        emp = np.maximum(above, 1) / self.n.reshape(shape)
-        pot = self.s_t.reshape(shape) * np.exp(-np.maximum(q - q_t, 0.0)
-                                               / self.beta.reshape(shape))
-        return np.where(q > q_t, np.minimum(pot, emp), emp)
+        out = np.maximum(above, 1) / self.n.reshape((-1,) + (1,) * (q.ndim - 1))
+        far = q > self.q_t.reshape((-1,) + (1,) * (q.ndim - 1))
+        if far.any():
+            row = np.nonzero(far)[0]
+            pot = self.s_t[row] * np.exp(-(q[far] - self.q_t[row]) / self.beta[row])
+            out[far] = np.minimum(pot, out[far])
+        return out
 
     def _slots(self, first: np.ndarray, exclude: np.ndarray | None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """The comb slots whose first bin is ``first`` (rows x ...): the stronger bin's ``q``
-        (of two equal, the first), that bin, its ``u`` and ``-ln u``; ``exclude``: bins never a
-        line."""
-        r = np.arange(self.q.shape[0]).reshape((-1,) + (1,) * (first.ndim - 1))
-        v0, v1 = self.q[r, first], self.q[r, first + 1]
+        """The comb slots whose first bin is ``first`` (rows x ..., or 1-D: the same bins in
+        every row): the stronger bin's ``q`` (of two equal, the first), that bin, its ``u`` and
+        ``-ln u``; ``exclude``: bins never a line."""
+        if first.ndim == 1:
+            v0, v1 = np.take(self.q, first, axis=1), np.take(self.q, first + 1, axis=1)
+        else:
+            r = np.arange(self.q.shape[0]).reshape((-1,) + (1,) * (first.ndim - 1))
+            v0, v1 = self.q[r, first], self.q[r, first + 1]
         if exclude is not None:
             v0, v1 = np.where(exclude[first], 0.0, v0), np.where(exclude[first + 1], 0.0, v1)
         second = v1 > v0
@@ -210,12 +214,15 @@ class LineField:
         first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
                         1, self.q.shape[1] - 2)
         if speeds.shape[0] == rows:  # a slot each
-            qbest, bins, u, e = self._slots(first, exclude)
-        else:  # one grid for every row: each bin's slot once, then the grid's
+            *slots, e = self._slots(first, exclude)
+            cols = np.arange(speeds.shape[1])
+        else:  # one grid for every row: the slot of each bin it meets once, then the grid's
             start = int(first.min())
-            span = self._slots(np.broadcast_to(np.arange(start, int(first.max()) + 1),
-                                               (rows, first.max() + 1 - start)), exclude)
-            qbest, bins, u, e = (np.take(a, first[0] - start, axis=1) for a in span)
+            met = np.zeros(int(first.max()) + 1 - start, dtype=bool)
+            met[first[0] - start] = True
+            *slots, e = self._slots(np.flatnonzero(met) + start, exclude)
+            cols = np.cumsum(met)[first[0] - start] - 1
+            e = np.take(e, cols, axis=1)
             speeds = np.broadcast_to(speeds, (rows, speeds.shape[1]))
         if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
             top2 = np.sort(e, axis=2)[:, :, -2:]
@@ -236,9 +243,9 @@ class LineField:
         best = np.argmax(x, axis=1)
         out = []
         for b, i in enumerate(best):
-            out.append(Comb(family, float(speeds[b, i]), bins[b, i] * df, qbest[b, i], u[b, i],
-                            float(x[b, i]), chi2_log10_tail(float(x[b, i]),
-                                                            2 * multiples.size), trials, b))
+            qbest, bins, u = (a[b, cols[i]] for a in slots)
+            out.append(Comb(family, float(speeds[b, i]), bins * df, qbest, u, float(x[b, i]),
+                            chi2_log10_tail(float(x[b, i]), 2 * multiples.size), trials, b))
         return out
 
 
