@@ -203,7 +203,8 @@ class LineField:
         that tail by themselves; ``forbid``: speed ranges another explanation owns."""
         df, rows = self.df, self.q.shape[0]
         top = float(multiples.max()) * f0_hz
-        if np.ndim(speed_lo):  # one speed per row
+        per_row = np.ndim(speed_lo) > 0
+        if per_row:  # one speed per row
             speeds = np.asarray(speed_lo, dtype=float)[:, None]
             trials = 1.0
         else:
@@ -213,15 +214,20 @@ class LineField:
             trials = max(1.0, (speed_hi - speed_lo) * top / df)
         first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
                         1, self.q.shape[1] - 2)
-        if speeds.shape[0] == rows:  # a slot each
+        if per_row:  # a slot each
             *slots, e = self._slots(first, exclude)
-            cols = np.arange(speeds.shape[1])
-        else:  # one grid for every row: the slot of each bin it meets once, then the grid's
-            start = int(first.min())
-            met = np.zeros(int(first.max()) + 1 - start, dtype=bool)
-            met[first[0] - start] = True
+            cols = group = np.arange(speeds.shape[1])
+        else:  # one grid for every row: each set of first bins once (neighbouring speeds often
+            # share theirs), the slot of each bin they meet once
+            grid = first[0]
+            new = np.r_[True, (grid[1:] != grid[:-1]).any(axis=1)]
+            group = np.cumsum(new) - 1
+            grid = grid[new]
+            start = int(grid.min())
+            met = np.zeros(int(grid.max()) + 1 - start, dtype=bool)
+            met[grid - start] = True
             *slots, e = self._slots(np.flatnonzero(met) + start, exclude)
-            cols = np.cumsum(met)[first[0] - start] - 1
+            cols = np.cumsum(met)[grid - start] - 1
             e = np.take(e, cols, axis=1)
             speeds = np.broadcast_to(speeds, (rows, speeds.shape[1]))
         if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
@@ -238,12 +244,13 @@ class LineField:
                 if off.any() and (h >= k).any():
                     limit = chi2_quantile(odd_tail, 2 * int(off.sum()))
                     x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
+        x = x[:, group]
         for a, b in forbid:
             x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
         best = np.argmax(x, axis=1)
         out = []
         for b, i in enumerate(best):
-            qbest, bins, u = (a[b, cols[i]] for a in slots)
+            qbest, bins, u = (a[b, cols[group[i]]] for a in slots)
             out.append(Comb(family, float(speeds[b, i]), bins * df, qbest, u, float(x[b, i]),
                             chi2_log10_tail(float(x[b, i]), 2 * multiples.size), trials, b))
         return out
