@@ -40,6 +40,38 @@ def test_normalised_power_of_gaussian_noise_is_exp1() -> None:
     assert LN2 == pytest.approx(math.log(2))
 
 
+def test_line_population_threshold_scale_and_tail_row_by_row() -> None:
+    """The rows' populations, made at once, are each row's own: the threshold is the (k+1)-th
+    largest line, the scale the median excess of the top k over ln 2 (k even in one row, odd in
+    the other), the tail the empirical share and beyond the threshold the exponential; in a row
+    of zeros every bin is a line (the share of lines at least 0 is 1)."""
+    rng = np.random.default_rng(23)
+    q = rng.exponential(size=(3, 4000))
+    q[1, 1000:2500] *= 4.0
+    q[2] = 0.0
+    masked = np.zeros(4000, dtype=bool)
+    masked[::9] = True
+    field = LineField(q, 1.0, 20.0, 3400.0, masked)
+    qm = np.where(masked, 0.0, q)
+    parities = set()
+    for b in range(2):
+        seg = qm[b, field.lo - 1:field.hi + 1]
+        vals = seg[1:-1]
+        s = np.sort(vals[(vals >= seg[:-2]) & (vals >= seg[2:])])
+        k = min(max(5, round(0.01 * s.size)), s.size - 1)
+        parities.add(k % 2)
+        assert field.q_t[b] == s[-k - 1]
+        assert field.beta[b] == max(1.0, float(np.median(s[-k:] - s[-k - 1])) / LN2)
+        probe = np.array([0.0, s[s.size // 2], s[-k - 1], s[-1], 2 * s[-1]])
+        emp = np.maximum(s.size - np.searchsorted(s, probe), 1) / (field.hi - field.lo)
+        pot = k / (field.hi - field.lo) * np.exp(-(probe - s[-k - 1]) / field.beta[b])
+        want = np.where(probe > s[-k - 1], np.minimum(pot, emp), emp)
+        got = field.tail(np.array([probe, probe, probe]))[b]
+        assert np.array_equal(got, want)
+    assert parities == {0, 1}
+    assert np.array_equal(field.tail(np.zeros((3, 2)))[2], np.ones(2))
+
+
 def test_comb_false_alarms_on_exp1_spectra_stay_below_their_level() -> None:
     rng = np.random.default_rng(21)
     nom = fault_frequencies(B6205, RPM)
