@@ -178,6 +178,14 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "daq.clip_m_s2": Limit("DAQ range, outputs beyond +/- it clipped (0: none)", 0.0, 1e7,
                            "m/s^2"),
     "daq.lsb_m_s2": Limit("DAQ quantisation step (0: none)", 0.0, 1e4, "m/s^2"),
+    # a dataset's randomisation of a rig file's sources and chain (dataset.rigs): factors
+    "mode_freq_scale": Limit("factor on every mode frequency of the rig file", 0.25, 4.0),
+    "mode_zeta_scale": Limit("factor on every mode damping ratio of the rig file", 0.1, 10.0),
+    "mode_gain_scale": Limit("factor on every mode participation of the rig file", 0.0, 100.0,
+                             low_open=True),
+    "surface_scale": Limit("factor on the rig file's race waviness and roughness", 0.0, 100.0),
+    "tone_scale": Limit("factor on every tone amplitude of the rig file", 0.0, 100.0),
+    "daq_noise_scale": Limit("factor on the rig file's DAQ noise density", 0.0, 100.0),
     # the simulated stream (simulate, the simulator node)
     "fs_hz": Limit("output sample rate", 1000.0, 204800.0, "Hz",
                    note="below 1 kHz the output cannot hold the fault lines and a band to "

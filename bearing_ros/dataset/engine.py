@@ -157,7 +157,8 @@ def connect(scheduler: str | None = None, workers: int | None = None) -> Iterato
 
 def settings_for(spec: Spec, dtype: str) -> Settings:
     return Settings(spec.bearing, spec.fs_hz, spec.duration_s, spec.settle_s, check_dtype(dtype),
-                    spec.indicators, spec.fingerprint(), code_hash())
+                    spec.indicators, spec.fingerprint(), code_hash(),
+                    tuple(r.rig for r in spec.rigs))
 
 
 def shard_task(the_plan: Plan, k: int, out_dir: Path, settings: Settings) -> ShardTask:
@@ -165,7 +166,7 @@ def shard_task(the_plan: Plan, k: int, out_dir: Path, settings: Settings) -> Sha
     return ShardTask(k, str(out_dir.resolve() / the_plan.shard_name(k)), ids,
                      the_plan.condition[ids], the_plan.seed[ids],
                      {q: v[ids] for q, v in the_plan.values.items()},
-                     tuple(the_plan.units[k]), settings)
+                     tuple(the_plan.units[k]), settings, the_plan.rig[ids])
 
 
 def id_ranges(ids: np.ndarray) -> str:

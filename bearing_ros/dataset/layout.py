@@ -6,7 +6,8 @@ Layout of ``DIR``::
     shards/shard-NNNNN.parquet   record_id, x, y (lists), the indicators, the fault call
     shards/SHA256SUMS    while it is made: the SHA-256 of every shard written so far
                          (``sha256sum -c`` reads it in shards/)
-    manifest.parquet     one row per record: record_id, condition, every quantity, duration_s,
+    manifest.parquet     one row per record: record_id, condition, every quantity, rig (the
+                         rig file's name, for a spec with one), duration_s,
                          fs_hz, seed, shard (path relative to DIR), row; its metadata holds every
                          shard's SHA-256 (written last, SHA256SUMS then removed)
     README.md            the dataset card
@@ -96,7 +97,7 @@ def prepare(out_dir: Path, plan: Plan, settings: Settings, resume: bool) -> Exis
         raise DatasetError(f"{out_dir}: not empty and holds no dataset (no {SPEC_NAME}); "
                            "choose a new or empty directory")
     try:
-        old = load_spec(copy)
+        old = load_spec(copy, spec.base or None)
     except SpecError as exc:
         raise DatasetError(f"{out_dir} holds a dataset whose spec is unusable ({exc})") from None
     if old.fingerprint() != spec.fingerprint():
@@ -210,6 +211,8 @@ def manifest_table(plan: Plan, settings: Settings, digests: dict[int, str]) -> A
         "record_id": pa.array(np.arange(n, dtype=np.int64)),
         "condition": pa.array(plan.condition).dictionary_encode(),
         **{q: pa.array(plan.values[q]) for q in QUANTITIES},
+        **({"rig": pa.array([plan.spec.rigs[k].name for k in plan.rig]).dictionary_encode()}
+           if plan.spec.rigs else {}),
         "duration_s": pa.array(np.full(n, settings.duration_s)),
         "fs_hz": pa.array(np.full(n, settings.fs_hz)),
         "seed": pa.array(plan.seed),
@@ -231,7 +234,9 @@ def finish(out_dir: Path, plan: Plan, settings: Settings, digests: dict[int, str
     (out_dir / SHARD_DIR / HASHES_NAME).unlink(missing_ok=True)
 
 
-def _describe(spec: Spec, q: str) -> str:
+def describe(spec: Spec, q: str) -> str:
+    """How quantity ``q`` is set in ``spec``: ``grid: ...``, ``uniform in [a, b]``,
+    ``one of ...`` or its fixed value."""
     if q in spec.grid:
         return "grid: " + ", ".join(f"{v:g}" for v in spec.grid[q])
     d = spec.draws[q]
@@ -253,7 +258,7 @@ def card_text(plan: Plan, settings: Settings, default_name: str) -> str:
                        for c in spec.grid.get("condition", spec.conditions))
     varied = [q for q in QUANTITIES if q in spec.grid or spec.draws[q].kind != "fixed"]
     fixed = [q for q in QUANTITIES if q not in varied]
-    rows = "\n".join(f"| `{q}` | {_describe(spec, q)} |" for q in varied) or "| (none) | |"
+    rows = "\n".join(f"| `{q}` | {describe(spec, q)} |" for q in varied) or "| (none) | |"
     kind = (f"every combination of the grid ({', '.join(q for q in spec.grid)}), "
             f"{spec.repeats} record(s) each" if spec.grid else
             f"{len(plan)} random draws, conditions in turn (balanced)")

@@ -6,7 +6,9 @@ shard or which worker runs it:
 
 * Its seed is drawn from ``SeedSequence(spec.seed, spawn_key=(record_id,))``, which also gives one
   uniform variate per quantity of :data:`~bearing_ros.dataset.spec.QUANTITIES` (fixed ones too,
-  so randomising one more quantity leaves the others' draws as they were).
+  so randomising one more quantity leaves the others' draws as they were), and last one for the
+  rig file (a spec with several: each equally likely). A record of a rig file takes its
+  structure (:mod:`~bearing_ros.dataset.rigs`).
 * Random specs cycle through the conditions (record r has ``conditions[r % len]``: the labels are
   balanced); grid specs run through every combination of the grid's axes in
   :data:`~bearing_ros.dataset.spec.QUANTITIES` order (the last axis fastest), ``repeats``
@@ -16,7 +18,8 @@ Shards are planned from the records alone (so they too depend on nothing else): 
 speed is equal and that have no cage slip are cut into blocks of
 :data:`~bearing_ros.physics.kernels.LOCKSTEP_LANES` that the batch integrator runs in
 lock-step; a remainder of fewer than :data:`LOCKSTEP_MIN` records, and every record with cage
-slip, runs alone (a lock-step block costs nearly as much part empty as full). Blocks never straddle
+slip or of a rig file with sources or a chain (which the batch integrator has no variant for), runs
+alone (a lock-step block costs nearly as much part empty as full). Blocks never straddle
 a shard.
 """
 
@@ -28,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..physics.kernels import LOCKSTEP_LANES
-from .spec import QUANTITIES, Spec
+from .rigs import realism_on
+from .spec import QUANTITIES, STRUCTURE_QUANTITIES, Spec
 
 LOCKSTEP_MIN = 7
 """Fewest records of one speed worth a lock-step block. Measured in CPU time on this machine
@@ -58,6 +62,7 @@ class Plan:
         condition: label of each record (str array).
         values: quantity -> float64 array of each record's value.
         seed: each record's seed (int64, :data:`SEED_BITS` bits).
+        rig: each record's rig file, an index into ``spec.rigs`` (0 when the spec has none).
         shards: record ids of each shard, in row order.
         units: per shard, its lock-step blocks and single records.
     """
@@ -66,6 +71,7 @@ class Plan:
     condition: np.ndarray
     values: dict[str, np.ndarray]
     seed: np.ndarray
+    rig: np.ndarray
     shards: list[np.ndarray]
     units: list[list[Unit]]
 
@@ -78,17 +84,21 @@ class Plan:
 
 
 def record_words(seed: int, record_id: int) -> np.ndarray:
-    """The record's random words: [0] its seed, [1 + q] the variate of quantity q (uint64)."""
+    """The record's random words: [0] its seed, [1 + q] the variate of quantity q, [-1] the rig
+    file's (uint64)."""
     ss = np.random.SeedSequence(seed, spawn_key=(record_id,))
-    return ss.generate_state(1 + len(QUANTITIES), np.uint64)
+    return ss.generate_state(2 + len(QUANTITIES), np.uint64)
 
 
-def draw_records(spec: Spec) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
-    """Conditions, quantity values and seeds of every record of ``spec`` (see the module)."""
+def draw_records(spec: Spec) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray,
+                                      np.ndarray]:
+    """Conditions, quantity values, seeds and rig files of every record of ``spec`` (see the
+    module)."""
     n = spec.n_records
     condition = np.empty(n, dtype=object)
     values = {q: np.empty(n) for q in QUANTITIES}
     seeds = np.empty(n, dtype=np.int64)
+    rigs = np.zeros(n, dtype=np.int64)
     axes = list(spec.grid)
     combos = itertools.product(*spec.grid.values()) if spec.grid else None
     combo: tuple = ()
@@ -103,17 +113,22 @@ def draw_records(spec: Spec) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndar
             spec.conditions[r % len(spec.conditions)]
         for k, q in enumerate(QUANTITIES):
             values[q][r] = point[q] if q in point else spec.draws[q].pick(float(u[k]))
-    return condition.astype(str), values, seeds
+        if spec.rigs:
+            rigs[r] = min(int(u[-1] * len(spec.rigs)), len(spec.rigs) - 1)
+            structure = spec.rigs[rigs[r]].rig.structure
+            for q in STRUCTURE_QUANTITIES:
+                values[q][r] = float(getattr(structure, q))
+    return condition.astype(str), values, seeds, rigs
 
 
 def plan(spec: Spec) -> Plan:
     """The records of ``spec`` and their shards (see the module docstring)."""
-    condition, values, seeds = draw_records(spec)
+    condition, values, seeds, rigs = draw_records(spec)
     block = min(LOCKSTEP_LANES, spec.shard_records)
     groups: dict[float, list[int]] = {}
     singles: list[int] = []
     for r in range(len(seeds)):
-        if values["cage_slip"][r] > 0:
+        if values["cage_slip"][r] > 0 or (spec.rigs and realism_on(spec.rigs[rigs[r]].rig)):
             singles.append(r)
         else:
             groups.setdefault(float(values["rpm"][r]), []).append(r)
@@ -140,5 +155,5 @@ def plan(spec: Spec) -> Plan:
         else:
             units[-1].append(Unit(lockstep, len(rows), len(rows) + len(chunk)))
         rows.extend(chunk)
-    return Plan(spec, condition, values, seeds,
+    return Plan(spec, condition, values, seeds, rigs,
                 [np.asarray(s, dtype=np.int64) for s in shards], units)

@@ -7,8 +7,11 @@ This is what a Dask task runs (:func:`run_shard`); it needs nothing but its
     out = sensor_gain * a + noise_rms * n
 
 with ``a`` the simulated sensor acceleration (m/s^2, lock-step blocks through
-:func:`~bearing_ros.physics.batch.simulate_batch`, lone records and those with cage slip through
-:func:`~bearing_ros.physics.integrator.simulate` seeded with the record's seed) and ``n`` white
+:func:`~bearing_ros.physics.batch.simulate_batch`, lone records and those with cage slip or a
+rig file's sources and chain through :func:`~bearing_ros.physics.integrator.simulate` seeded
+with the record's seed, with the rig's realism scaled by the record's factors,
+:func:`~bearing_ros.dataset.rigs.scaled_realism`; a rig's own sensor gain multiplies
+``sensor_gain``) and ``n`` white
 Gaussian noise from :func:`~bearing_ros.physics.rig.noise_generator` (``SeedSequence((seed,
 NOISE_STREAM))``), a stream apart from the integrator's.
 The indicators are those the monitor computes (:func:`~bearing_ros.analysis.diagnostics.analyze`
@@ -28,7 +31,7 @@ import hashlib
 import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -41,8 +44,9 @@ from ..io.files import replacing
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
-from ..physics.rig import noise_generator, sensor_output
+from ..physics.rig import Rig, noise_generator, sensor_output
 from .plan import Unit
+from .rigs import realism_on, scaled_realism
 from .spec import OPERATING_QUANTITIES, STRUCTURE_QUANTITIES
 
 FORMAT = 1
@@ -81,6 +85,7 @@ class Settings:
         indicators: whether the indicator columns are computed.
         fingerprint: the spec's :meth:`~bearing_ros.dataset.spec.Spec.fingerprint`.
         code: hash of the source files the records depend on.
+        rigs: the spec's rig files' rigs (empty: none).
     """
 
     bearing: str
@@ -91,6 +96,7 @@ class Settings:
     indicators: bool
     fingerprint: str
     code: str
+    rigs: tuple[Rig, ...] = ()
 
     def identity(self) -> dict[str, Any]:
         """What a shard's metadata must match to belong to this run."""
@@ -109,6 +115,7 @@ class ShardTask:
         values: quantity -> per-row values.
         units: lock-step blocks and single records over the rows.
         settings: the run's settings.
+        rig: per row, the index of its rig in ``settings.rigs`` (None: no rigs).
     """
 
     index: int
@@ -119,6 +126,7 @@ class ShardTask:
     values: dict[str, np.ndarray]
     units: tuple[Unit, ...]
     settings: Settings
+    rig: np.ndarray | None = None
 
 
 @functools.lru_cache(maxsize=4)
@@ -126,10 +134,13 @@ def _bearing(name: str) -> Bearing:
     return get_bearing(name)
 
 
-def record_model(bearing: Bearing, condition: str, values: dict[str, float]) -> Model:
-    """The model of one record from its condition and quantity values."""
+def record_model(bearing: Bearing, condition: str, values: dict[str, float],
+                 structure: Structure = Structure()) -> Model:
+    """The model of one record from its condition and quantity values (``structure``: the
+    rig's, whose switches the record keeps)."""
     operating = Operating(condition=condition, **{q: values[q] for q in OPERATING_QUANTITIES})
-    return Model(bearing, Structure(**{q: values[q] for q in STRUCTURE_QUANTITIES}), operating)
+    return Model(bearing, replace(structure, **{q: values[q] for q in STRUCTURE_QUANTITIES}),
+                 operating)
 
 
 def add_sensor(a: np.ndarray, seed: int, sensor_gain: float, noise_rms: float) -> np.ndarray:
@@ -154,10 +165,12 @@ def simulate_rows(task: ShardTask, together: bool = False) -> np.ndarray:
     n = int(round(s.duration_s * s.fs_hz))
     out = np.empty((len(CHANNELS), count, n))
     row_values = [{q: float(v[k]) for q, v in task.values.items()} for k in range(count)]
-    models = [record_model(bearing, str(task.condition[k]), row_values[k]) for k in range(count)]
+    rigs = [s.rigs[int(task.rig[k])] if s.rigs else Rig() for k in range(count)]
+    models = [record_model(bearing, str(task.condition[k]), row_values[k], rigs[k].structure)
+              for k in range(count)]
 
-    def put(k: int, a: np.ndarray) -> None:
-        out[:, k] = add_sensor(a, int(task.seed[k]), row_values[k]["sensor_gain"],
+    def put(k: int, a: np.ndarray, rig_gain: float) -> None:
+        out[:, k] = add_sensor(a, int(task.seed[k]), row_values[k]["sensor_gain"] * rig_gain,
                                row_values[k]["noise_rms"])
 
     blocks = [list(range(u.start, u.stop)) for u in task.units if u.lockstep]
@@ -167,11 +180,15 @@ def simulate_rows(task: ShardTask, together: bool = False) -> np.ndarray:
         signals = simulate_batch([models[k] for k in rows], s.duration_s, s.fs_hz,
                                  settle_s=s.settle_s)
         for k, a in zip(rows, signals):
-            put(k, a)
+            put(k, a, rigs[k].sensor_gain)
     for unit in task.units:
         for k in range(unit.start, unit.stop) if not unit.lockstep else ():
+            rig = rigs[k]
+            realism = scaled_realism(rig.realism, row_values[k]) if realism_on(rig) else None
             put(k, simulate(models[k], s.duration_s, s.fs_hz, settle_s=s.settle_s,
-                            seed=int(task.seed[k]), cage_slip=row_values[k]["cage_slip"]))
+                            seed=int(task.seed[k]), cage_slip=row_values[k]["cage_slip"],
+                            realism=realism, sensor_gain=rig.sensor_gain),
+                1.0)
     return out
 
 

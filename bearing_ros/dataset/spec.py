@@ -16,14 +16,23 @@ value, a ``[low, high]`` uniform range or ``{choice: [a, b, ...]}`` to draw from
     sensor_gain: [0.9, 1.1]
     housing_stiffness_n_per_m: [1.0e9, 1.4e9]
 
+or, on a rig file's structure, sources and chain, with their randomisation
+(:mod:`~bearing_ros.dataset.rigs`)::
+
+    rig: {choice: [cwru_drive_end, paper]}
+    mode_freq_scale: [0.8, 1.2]
+    daq_noise_scale: [0.5, 2.0]
+
 Quantities (one source each): the numeric :class:`~bearing_ros.physics.model.Operating` fields
 (their limits, like the signal quantities' and the sample rate's, from
 :data:`bearing_ros.limits.LIMITS`, the table every command reads), the signal quantities
 ``noise_rms`` (white sensor noise at the output, m/s^2), ``cage_slip`` (see
-:class:`~bearing_ros.physics.integrator.StreamingSimulator`) and ``sensor_gain`` (a factor on the
-simulated acceleration: the sensor's sensitivity error), and every
-:class:`~bearing_ros.physics.model.Structure` field (domain randomisation of the rig). A quantity
-left out keeps the model's default. Every error is one line naming the key.
+:class:`~bearing_ros.physics.integrator.StreamingSimulator`) and ``sensor_gain`` (a factor on
+the simulated acceleration: the sensor's sensitivity error), and every
+:class:`~bearing_ros.physics.model.Structure` field (domain randomisation of the rig), or with a
+``rig`` the factors of :data:`~bearing_ros.dataset.rigs.RIG_QUANTITIES` on the rig file's
+sources and chain (the rig file then sets the structure). A quantity left out keeps the model's
+default (the rig's, 1 for a factor). Every error is one line naming the key.
 """
 
 from __future__ import annotations
@@ -44,6 +53,7 @@ from ..physics.bearing import BearingError, fault_frequencies, get_bearing
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.model import CONDITIONS, OPERATING_LIMITS, Operating, Structure
 from ..physics.rig import STRUCTURE_KEYS, SWITCHES
+from .rigs import RIG_DEFAULTS, RIG_QUANTITIES, RigFile, check_factors, load_rig
 
 OPERATING_QUANTITIES: tuple[str, ...] = tuple(OPERATING_LIMITS)
 """The numeric :class:`Operating` fields: rpm, load_n, clearance_um, defect_width_mm, ..."""
@@ -51,12 +61,14 @@ SIGNAL_QUANTITIES: tuple[str, ...] = ("noise_rms", "cage_slip", "sensor_gain")
 """What the dataset adds to the simulated acceleration: noise, cage slip, sensor gain."""
 STRUCTURE_QUANTITIES: tuple[str, ...] = tuple(k for k in STRUCTURE_KEYS if k not in SWITCHES)
 """The numeric :class:`Structure` fields (masses, stiffnesses, damping, elastic constants)."""
-QUANTITIES: tuple[str, ...] = OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
+QUANTITIES: tuple[str, ...] = (OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
+                               + RIG_QUANTITIES)
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}
 DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_QUANTITIES},
                               **SIGNAL_DEFAULTS,
-                              **{q: float(getattr(Structure, q)) for q in STRUCTURE_QUANTITIES}}
+                              **{q: float(getattr(Structure, q)) for q in STRUCTURE_QUANTITIES},
+                              **RIG_DEFAULTS}
 """Value of a quantity the spec leaves out."""
 
 DEFAULT_SETTLE_S = 0.05
@@ -75,7 +87,7 @@ DTYPES = ("float32", "float64")
 
 REQUIRED = ("duration_s", "fs_hz", "seed", "conditions")
 OPTIONAL = ("records", "grid", "repeats", "settle_s", "bearing", "shard_records", "indicators",
-            "name", "license")
+            "name", "license", "rig")
 KEYS = REQUIRED + OPTIONAL + QUANTITIES
 
 
@@ -125,6 +137,11 @@ class Spec:
     name: str = ""
     license: str = DEFAULT_LICENSE
     text: str = ""
+    rigs: tuple[RigFile, ...] = ()
+    """The rig files records draw from (one each, equally likely; empty: the paper's rig with
+    the structure quantities)."""
+    base: str = ""
+    """The folder relative rig paths were read against (the spec file's)."""
 
     @property
     def n_records(self) -> int:
@@ -144,7 +161,8 @@ class Spec:
                 "repeats": self.repeats, "settle_s": self.settle_s, "bearing": self.bearing,
                 "shard_records": self.shard_records, "indicators": self.indicators,
                 "draws": {q: [d.kind, list(d.values)] for q, d in self.draws.items()},
-                "grid": {q: list(v) for q, v in self.grid.items()}}
+                "grid": {q: list(v) for q, v in self.grid.items()},
+                "rigs": [r.canonical() for r in self.rigs]}
 
     def fingerprint(self) -> str:
         """A hex digest of :meth:`canonical`: equal specs make equal records."""
@@ -152,8 +170,8 @@ class Spec:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def load_spec(path: str | Path) -> Spec:
-    """Read and check a spec file.
+def load_spec(path: str | Path, base: str | Path | None = None) -> Spec:
+    """Read and check a spec file (its rig paths relative to ``base``, default its folder).
 
     Raises:
         SpecError: naming the file for unreadable YAML, else see :func:`parse_spec`.
@@ -169,13 +187,14 @@ def load_spec(path: str | Path) -> Spec:
         where = f" (line {mark.line + 1})" if mark is not None else ""
         raise SpecError(f"{path}: not valid YAML{where}") from None
     try:
-        return parse_spec(data, text)
+        return parse_spec(data, text, Path(base) if base else path.parent.resolve())
     except SpecError as exc:
         raise SpecError(f"{path}: {exc}") from None
 
 
-def parse_spec(data: Any, text: str = "") -> Spec:
-    """A :class:`Spec` from a YAML mapping, every key and value checked.
+def parse_spec(data: Any, text: str = "", base: Path | None = None) -> Spec:
+    """A :class:`Spec` from a YAML mapping, every key and value checked (rig paths relative to
+    ``base``, default the working directory).
 
     Raises:
         SpecError: for an unknown or missing key, a malformed value, an empty range, a value
@@ -206,6 +225,11 @@ def parse_spec(data: Any, text: str = "") -> Spec:
         raise SpecError(f"bearing: {exc}") from None
     conditions = _conditions(data["conditions"])
     grid = _grid(data.get("grid"), conditions) if "grid" in data else {}
+    rigs = _rigs(data["rig"], base) if "rig" in data else ()
+    for q in STRUCTURE_QUANTITIES if rigs else RIG_QUANTITIES:
+        if q in data or q in grid:
+            raise SpecError(f"{q}: the rig file sets the structure (leave {q} out or drop "
+                            "'rig')" if rigs else f"{q}: scales a rig file's part, give a 'rig'")
     draws = {}
     for q in QUANTITIES:
         if q in data and q in grid:
@@ -229,7 +253,12 @@ def parse_spec(data: Any, text: str = "") -> Spec:
         raise SpecError(f"indicators: expected true or false, got {indicators!r}")
     spec = Spec(duration, fs_hz, seed, conditions, draws, grid, records, repeats, settle, bearing,
                 shard, indicators, str(data.get("name", "")),
-                str(data.get("license", DEFAULT_LICENSE)), text)
+                str(data.get("license", DEFAULT_LICENSE)), text, rigs, str(base or ""))
+    for rig in rigs:
+        try:
+            check_factors(rig, {q: bounds(spec, q)[1] for q in RIG_QUANTITIES})
+        except ValueError as exc:
+            raise SpecError(str(exc)) from None
     if spec.n_records > MAX_RECORDS:
         raise SpecError(f"the grid gives {spec.n_records} records, at most {MAX_RECORDS}")
     _check_combination(spec, geometry)
@@ -311,6 +340,25 @@ def check_value(quantity: str, value: float) -> None:
         raise SpecError(f"{quantity}: {refusal}")
 
 
+def _rigs(value: Any, base: Path | None) -> tuple[RigFile, ...]:
+    if isinstance(value, Mapping):
+        if set(value) != {"choice"} or not isinstance(value["choice"], list) \
+                or not value["choice"]:
+            raise SpecError("rig: expected a rig file or {choice: [file, ...]}")
+        names = value["choice"]
+    else:
+        names = [value]
+    if not all(isinstance(n, str) and n for n in names):
+        raise SpecError("rig: a rig file is named by its path or its name in config/rigs")
+    try:
+        rigs = tuple(load_rig(n, base) for n in names)
+    except ValueError as exc:
+        raise SpecError(f"rig: {exc}") from None
+    if len({r.name for r in rigs}) != len(rigs):
+        raise SpecError("rig: a rig file is listed twice")
+    return rigs
+
+
 def _draw(quantity: str, value: Any) -> Draw:
     if isinstance(value, Mapping):
         if set(value) != {"choice"}:
@@ -380,6 +428,9 @@ def dump_spec(spec: Spec) -> str:
                 indicators=spec.indicators, license=spec.license)
     if spec.name:
         data["name"] = spec.name
+    if spec.rigs:
+        paths = [r.path for r in spec.rigs]
+        data["rig"] = paths[0] if len(paths) == 1 else {"choice": paths}
     for q, d in spec.draws.items():
         if d.values != (DEFAULTS[q],) or d.kind != "fixed":
             data[q] = {"fixed": d.values[0], "uniform": list(d.values),
