@@ -50,6 +50,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config/rigs", glob("config/rigs/*.yaml")),
+        (f"share/{PACKAGE}/config/transfer", glob("config/transfer/*.yaml")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")
          + glob("config/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
@@ -72,7 +73,8 @@ setup(
         *ROS_WHEELS,
     ],
     extras_require={"test": ["pytest>=7", "pytest-xdist>=3", "rosbags>=0.9", "ruff>=0.6"],
-                    "colcon": ["colcon-common-extensions>=0.3"]},
+                    "colcon": ["colcon-common-extensions>=0.3"],
+                    "ml": ["scikit-learn>=1.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",
     maintainer_email="dev@bearing-ros.invalid",

@@ -183,3 +183,23 @@ def small_disk(tmp_path):
         yield mount
     finally:
         subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def spec_from(base: dict, **changes):
+    """A dataset spec of ``base`` with ``changes`` (a None value drops the key)."""
+    import yaml
+
+    from bearing_ros.dataset.spec import parse_spec
+
+    data = {k: v for k, v in {**base, **changes}.items() if v is not None}
+    return parse_spec(data, yaml.safe_dump(data))
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A Dask client of two single-threaded worker processes, as ``bearing-ros dataset`` starts
+    them on this machine."""
+    from bearing_ros.dataset import engine
+
+    with engine.connect(workers=2) as c:
+        yield c

@@ -34,7 +34,7 @@ from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.kernels import LOCKSTEP_LANES
 from bearing_ros.physics.model import CONDITIONS
-from conftest import REPO
+from conftest import REPO, spec_from
 
 BASE = {"records": 40, "duration_s": 0.25, "fs_hz": 12800, "seed": 11,
         "conditions": ["normal", "outer", "inner"], "rpm": {"choice": [1500, 1800]},
@@ -45,16 +45,7 @@ BASE = {"records": 40, "duration_s": 0.25, "fs_hz": 12800, "seed": 11,
 
 
 def spec_of(**changes) -> bd.spec.Spec:
-    data = {**BASE, **changes}
-    data = {k: v for k, v in data.items() if v is not None}
-    return parse_spec(data, yaml.safe_dump(data))
-
-
-@pytest.fixture(scope="module")
-def client():
-    """Two single-threaded worker processes, as the command starts them on this machine."""
-    with engine.connect(workers=2) as c:
-        yield c
+    return spec_from(BASE, **changes)
 
 
 @pytest.fixture(scope="module")

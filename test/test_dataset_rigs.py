@@ -22,7 +22,7 @@ from bearing_ros.dataset.spec import (STRUCTURE_QUANTITIES, SpecError, dump_spec
 from bearing_ros.physics.bearing import get_bearing
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.rig import load_rig_file
-from conftest import REPO
+from conftest import REPO, spec_from
 
 RIGS = REPO / "config" / "rigs"
 BASE = {"records": 8, "duration_s": 0.2, "fs_hz": 12000, "seed": 5, "bearing": "6205",
@@ -35,21 +35,10 @@ BASE = {"records": 8, "duration_s": 0.2, "fs_hz": 12000, "seed": 5, "bearing": "
 """8 records of 0.2 s at 12 kHz on two rigs, two shards."""
 
 
-def spec_of(**changes):
-    data = {k: v for k, v in {**BASE, **changes}.items() if v is not None}
-    return parse_spec(data, yaml.safe_dump(data))
-
-
-@pytest.fixture(scope="module")
-def client():
-    with engine.connect(workers=2) as c:
-        yield c
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory, client) -> Path:
     out = tmp_path_factory.mktemp("rigs") / "ds"
-    engine.build(spec_of(), out, client=client)
+    engine.build(spec_from(BASE), out, client=client)
     return out
 
 
@@ -65,19 +54,16 @@ def reference(tmp_path_factory, client) -> Path:
                                       "cwru_drive_end.yaml out of range"),
     ({"surface_scale": [1.0, 1.0]}, "surface_scale: empty range"),
 ])
-def test_bad_rig_keys_are_refused_in_one_line(changes, words) -> None:
+def test_bad_rig_keys_are_refused_in_one_line_writing_nothing(changes, words, tmp_path,
+                                                               capsys) -> None:
     with pytest.raises(SpecError) as err:
-        spec_of(**changes)
+        spec_from(BASE, **changes)
     assert words in str(err.value) and "\n" not in str(err.value)
-
-
-def test_bad_rig_spec_on_the_command_line_writes_nothing(tmp_path, capsys) -> None:
-    path = tmp_path / "spec.yaml"
-    path.write_text(yaml.safe_dump({**BASE, "tone_scale": [2, 1]}))
+    path = tmp_path / "spec.yaml"  # the same on the command line
+    path.write_text(yaml.safe_dump({k: v for k, v in {**BASE, **changes}.items()
+                                    if v is not None}))
     assert main(["dataset", str(path), "-o", str(tmp_path / "out")]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err.count("\n") == 0 and "tone_scale: empty range" in err
-    assert not (tmp_path / "out").exists()
+    assert words in capsys.readouterr().err and not (tmp_path / "out").exists()
 
 
 def test_rig_paths_are_relative_to_the_spec_and_its_content_is_in_the_fingerprint(
@@ -97,7 +83,7 @@ def test_rig_paths_are_relative_to_the_spec_and_its_content_is_in_the_fingerprin
 
 
 def test_records_of_a_rig_with_realism_run_alone_and_draw_both_rigs() -> None:
-    p = plan(spec_of(records=64, rpm=1800, noise_rms=None, sensor_gain=None))
+    p = plan(spec_from(BASE, records=64, rpm=1800, noise_rms=None, sensor_gain=None))
     names = np.array([p.spec.rigs[k].name for k in p.rig])
     assert set(names) == {"cwru_drive_end.yaml", "paper.yaml"}
     lone = {int(i) for ids, units in zip(p.shards, p.units) for u in units if not u.lockstep
@@ -145,7 +131,7 @@ def test_a_rig_record_is_the_streaming_simulator_on_the_scaled_realism(reference
 
 
 def test_same_spec_and_seed_give_the_same_bytes(tmp_path, reference: Path) -> None:
-    engine.build(spec_of(), tmp_path / "again", workers=1)
+    engine.build(spec_from(BASE), tmp_path / "again", workers=1)
     for name in ("manifest.parquet", *(f"shards/{p.name}" for p in
                                        sorted((reference / "shards").glob("*.parquet")))):
         assert (tmp_path / "again" / name).read_bytes() == (reference / name).read_bytes(), name

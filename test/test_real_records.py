@@ -11,7 +11,7 @@ import pytest
 
 from bearing_ros.analysis.diagnostics import analyze
 
-from real_records import records
+from bearing_ros.io.real_records import records
 
 pytestmark = pytest.mark.slow
 

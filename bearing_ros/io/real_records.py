@@ -1,5 +1,6 @@
-"""The real records of the shared data (CWRU, HIT-SM) as the tests read them: each folder's
-``manifest.csv`` rows, the faulted bearing's geometry, and the role issue 20 counts a record in.
+"""The real records of the shared data (CWRU, HIT-SM) as the tests and
+``bearing-ros bench-transfer`` read them: each folder's ``manifest.csv`` rows, the faulted
+bearing's geometry, and the role issue 20 counts a record in.
 
 - ``target``: the faulted bearing's channel (DE of a drive-end fault, FE of a fan-end fault),
   every healthy record and every HIT-SM record; record 174 left out (its README: doubtful);
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bearing_ros.physics.bearing import Bearing, bearing_from_mapping
+from ..physics.bearing import Bearing, bearing_from_mapping
 
 FOLDERS = ("cwru", "hit_sm")
 
@@ -60,19 +61,28 @@ class Record:
 
 def records(data_dir: Path) -> list[Record]:
     """Every manifest row of the folders of ``data_dir`` that exist (none: an empty list)."""
+    return [r for folder in FOLDERS if (data_dir / folder / "manifest.csv").is_file()
+            for r in folder_records(data_dir / folder)]
+
+
+def folder_records(folder: Path) -> list[Record]:
+    """Every row of ``folder/manifest.csv`` (columns: file, record, condition, faulted_bearing,
+    channel, fs_hz, rpm, bearing and its geometry: balls, ball_diameter_mm, pitch_diameter_mm,
+    contact_angle_deg).
+
+    Raises:
+        OSError: for a folder without a readable manifest.csv.
+        KeyError, ValueError: for a manifest missing a column or with a malformed value.
+    """
     out = []
-    for folder in FOLDERS:
-        manifest = data_dir / folder / "manifest.csv"
-        if not manifest.is_file():
-            continue
-        with open(manifest, newline="") as fh:
-            for row in csv.DictReader(fh):
-                geom = {"balls": int(row["balls"]),
-                        "ball_diameter_mm": float(row["ball_diameter_mm"]),
-                        "pitch_diameter_mm": float(row["pitch_diameter_mm"]),
-                        "contact_angle_deg": float(row["contact_angle_deg"])}
-                out.append(Record(data_dir / folder / row["file"], folder, row["record"],
-                                  row["condition"], row["faulted_bearing"], row["channel"],
-                                  float(row["fs_hz"]), float(row["rpm"]),
-                                  bearing_from_mapping(row["bearing"], geom)))
+    with open(folder / "manifest.csv", newline="") as fh:
+        for row in csv.DictReader(fh):
+            geom = {"balls": int(row["balls"]),
+                    "ball_diameter_mm": float(row["ball_diameter_mm"]),
+                    "pitch_diameter_mm": float(row["pitch_diameter_mm"]),
+                    "contact_angle_deg": float(row["contact_angle_deg"])}
+            out.append(Record(folder / row["file"], folder.name, row["record"],
+                              row["condition"], row["faulted_bearing"], row["channel"],
+                              float(row["fs_hz"]), float(row["rpm"]),
+                              bearing_from_mapping(row["bearing"], geom)))
     return out

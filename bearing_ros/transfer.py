@@ -1,0 +1,251 @@
+"""Sim-to-real: a reference classifier trained on a simulated dataset only, tested on every window
+of real records (``bearing-ros bench-transfer``).
+
+**Windows.** The real records are cut into windows as long as the simulated records (the spec's
+``duration_s``; 1 s in the shipped specs), back to back from the start, the tail left out, so that
+every feature is measured on the same length of signal on both sides.
+
+**Rate.** Every window, simulated or real, is analysed at :data:`ANALYSIS_FS_HZ` (12 kHz, the
+rate of CWRU's drive-end records and the one the CWRU rig was fitted at): a record at another rate
+is first resampled to it (:func:`scipy.signal.resample_poly`, its anti-alias filter), so the
+kurtogram's bands, the spectral centroid and the envelope lines cover the same frequencies
+whatever the DAQ's rate. A record below it is refused.
+
+**Features** (:data:`FEATURES`, :func:`window_features`): what the monitor computes on the
+window (:func:`~bearing_ros.analysis.diagnostics.analyze` with the default settings, at the
+stated speed, with the stated geometry), each independent of the signal's unit and scale, so
+that neither a record in g nor one whose unit is not stated needs a calibration:
+
+- ``kurtosis``, ``crest_factor``: of the window;
+- ``entropy``, ``centroid_hz``: spectral shape (0-2 kHz);
+- ``log10_<line>_ratio``: every envelope line at the fault orders (fr, ftf, bsf, bpfo, bpfi, their
+  second harmonics and the sidebands) over its local background, log10 (floored at 1e-3);
+- ``score_<family>``: the monitor's comb evidence for outer, inner, ball and cage (-log10 of the
+  alignment null's p, :class:`~bearing_ros.analysis.decision.FaultDecision`), capped at
+  :data:`SCORE_CAP` (beyond it a comb is certain, and the analysis's last digits there are not
+  quite independent of the signal's scale: measured, a simulated outer-race window scored 838 as
+  given and 845 at 0.3 times it).
+
+The RMS, the peak and the demodulation band are left out: the first two carry the unit and the
+gain, the last the rig's resonances, none the bearing's condition.
+
+**Classifier** (:func:`reference_classifier`): a scikit-learn Pipeline, StandardScaler then a
+RandomForestClassifier of :data:`TREES` trees with ``random_state`` :data:`RANDOM_STATE` and one
+job, so the same dataset gives the same model and the same calls to the last digit. It needs the
+``ml`` extra (``pip install -e '.[ml]'``).
+
+The classifier is told what a user would tell it: the window's samples, the sample rate, the
+stated shaft speed and the bearing's geometry (from the folder's ``manifest.csv``), nothing of
+the label. No real record is read before the model is trained.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from .analysis.diagnostics import analyze
+from .analysis.lines import line_names
+from .io.real_records import Record, folder_records
+from .physics.bearing import Bearing
+from .physics.model import CONDITIONS
+
+ANALYSIS_FS_HZ = 12000.0
+"""The rate every window is analysed at, Hz (see the module)."""
+SCORED = ("outer", "inner", "ball", "cage")
+"""The comb families whose evidence is a feature."""
+FEATURES: tuple[str, ...] = (("kurtosis", "crest_factor", "entropy", "centroid_hz")
+                             + tuple(f"log10_{n}_ratio" for n in line_names())
+                             + tuple(f"score_{f}" for f in SCORED))
+"""The features of a window, in column order."""
+RATIO_FLOOR = 1e-3
+SCORE_CAP = 30.0
+TREES = 300
+RANDOM_STATE = 0
+LABELS = CONDITIONS
+"""The conditions a classifier calls (rows and columns of the tables)."""
+SCORED_LABELS = ("normal", "outer", "inner")
+"""The conditions the accuracy counts (ball is reported, with no target)."""
+
+
+class TransferError(ValueError):
+    """A benchmark that cannot run (one line): scikit-learn missing, a spec or folder that does
+    not fit."""
+
+
+def require_sklearn() -> None:
+    """Raise a one-line error when scikit-learn is not installed.
+
+    Raises:
+        TransferError: naming the extra that installs it.
+    """
+    try:
+        import sklearn  # noqa: F401
+    except ImportError:
+        raise TransferError("the reference classifier needs scikit-learn: pip install -e "
+                           "'.[ml]' (or pip install scikit-learn)") from None
+
+
+def reference_classifier() -> Any:
+    """The reference classifier (see the module): an unfitted scikit-learn Pipeline."""
+    require_sklearn()
+    from sklearn.ensemble import RandomForestClassifier
+    from sklearn.pipeline import Pipeline
+    from sklearn.preprocessing import StandardScaler
+
+    return Pipeline([("scale", StandardScaler()),
+                     ("forest", RandomForestClassifier(n_estimators=TREES, n_jobs=1,
+                                                       random_state=RANDOM_STATE))])
+
+
+def check_rate(fs_hz: float) -> None:
+    """Refuse a sample rate the windows cannot be resampled from.
+
+    Raises:
+        TransferError: for a rate below :data:`ANALYSIS_FS_HZ` or not a whole number of Hz.
+    """
+    if fs_hz < ANALYSIS_FS_HZ or fs_hz != round(fs_hz):
+        raise TransferError(f"sample rate {fs_hz:g} Hz: the classifier needs a whole number of "
+                            f"Hz, at least {ANALYSIS_FS_HZ:g}")
+
+
+def at_analysis_rate(x: np.ndarray, fs_hz: float) -> np.ndarray:
+    """``x`` resampled from ``fs_hz`` to :data:`ANALYSIS_FS_HZ` (itself at that rate; see
+    :func:`check_rate`)."""
+    check_rate(fs_hz)
+    ratio = Fraction(int(ANALYSIS_FS_HZ), int(fs_hz))
+    if ratio == 1:
+        return np.asarray(x, dtype=float)
+    from scipy.signal import resample_poly
+
+    return resample_poly(np.asarray(x, dtype=float), ratio.numerator, ratio.denominator)
+
+
+def window_features(x: np.ndarray, bearing: Bearing, rpm: float) -> np.ndarray:
+    """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit)."""
+    a = analyze(x, ANALYSIS_FS_HZ, bearing, rpm)
+    f = a.features
+    ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
+    row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
+           *(min(a.decision.scores.get(s, 0.0), SCORE_CAP) for s in SCORED)]
+    return np.nan_to_num(np.asarray(row, dtype=float), nan=0.0, posinf=1e6, neginf=-1e6)
+
+
+def windows(x: np.ndarray, fs_hz: float, duration_s: float) -> np.ndarray:
+    """The back-to-back windows of ``duration_s`` of a record at :data:`ANALYSIS_FS_HZ`,
+    (k, n)."""
+    y = at_analysis_rate(x, fs_hz)
+    n = int(round(duration_s * ANALYSIS_FS_HZ))
+    k = y.size // n
+    return y[:k * n].reshape(k, n)
+
+
+@dataclass
+class Training:
+    """What the classifier saw: the features and labels of every simulated record."""
+
+    features: np.ndarray
+    labels: np.ndarray
+    rigs: dict[str, int] = field(default_factory=dict)
+
+
+def training_set(dataset: Any, bearing: Bearing) -> Training:
+    """Features and labels of every record of ``dataset`` (a :func:`bearing_ros.dataset.open`),
+    its ``y`` axis, in record order."""
+    manifest = dataset.manifest
+    rpm = manifest.column("rpm").to_numpy()
+    fs_hz = float(manifest.column("fs_hz").to_numpy()[0])
+    duration = float(manifest.column("duration_s").to_numpy()[0])
+    condition = manifest.column("condition").to_numpy(zero_copy_only=False).astype(str)
+    rows = np.empty((len(rpm), len(FEATURES)))
+    for name in dataset.shards():
+        ids, signals = dataset.shard_signals(name)
+        for r, s in zip(ids, signals):
+            rows[r] = window_features(windows(s[1], fs_hz, duration)[0], bearing, float(rpm[r]))
+    rigs: dict[str, int] = {}
+    if "rig" in manifest.column_names:
+        for name in manifest.column("rig").to_numpy(zero_copy_only=False).astype(str):
+            rigs[name] = rigs.get(name, 0) + 1
+    return Training(rows, condition, rigs)
+
+
+def tested_records(folder: Path) -> list[Record]:
+    """The records of a real folder the benchmark tests: every row of its ``manifest.csv``
+    whose role is ``target`` (the faulted bearing's own channel; CWRU's record 174 left out, see
+    :mod:`~bearing_ros.io.real_records`), except CWRU's fan-end faults (another bearing, 6203)."""
+    return [r for r in folder_records(folder) if r.role == "target" and r.faulted != "fan end"]
+
+
+@dataclass
+class FolderResult:
+    """One real folder's calls: ``table[true][called]`` window counts over :data:`LABELS`."""
+
+    folder: str
+    records: int
+    windows: int
+    table: dict[str, dict[str, int]]
+
+    @property
+    def scored(self) -> int:
+        return sum(sum(self.table[t].values()) for t in SCORED_LABELS)
+
+    @property
+    def right(self) -> int:
+        return sum(self.table[t][t] for t in SCORED_LABELS)
+
+    @property
+    def accuracy(self) -> float:
+        """Share of the windows of :data:`SCORED_LABELS` called right (nan: none)."""
+        return self.right / self.scored if self.scored else float("nan")
+
+
+def call_folder(model: Any, folder: Path, duration_s: float) -> FolderResult:
+    """Call every window of the folder's tested records with ``model``."""
+    recs = tested_records(folder)
+    table = {t: {c: 0 for c in LABELS} for t in LABELS}
+    count = 0
+    for r in recs:
+        rows = np.array([window_features(w, r.bearing, r.rpm)
+                         for w in windows(r.samples(), r.fs_hz, duration_s)])
+        if not len(rows) or r.condition not in table:
+            continue
+        for called in model.predict(rows):
+            table[r.condition][str(called)] += 1
+        count += len(rows)
+    return FolderResult(folder.name, len(recs), count, table)
+
+
+def table_lines(result: FolderResult) -> list[str]:
+    """The confusion table and the accuracy as text lines."""
+    width = 8
+    head = "true / called"
+    lines = [f"{head:<14}" + "".join(f"{c:>{width}}" for c in LABELS)]
+    for t in LABELS:
+        lines.append(f"{t:<14}" + "".join(f"{result.table[t][c]:>{width}}" for c in LABELS))
+    lines.append(f"accuracy ({', '.join(SCORED_LABELS)}): {result.accuracy:.4f} "
+                 f"({result.right} of {result.scored} windows; ball reported, no target)")
+    return lines
+
+
+def fit(training: Training) -> Any:
+    """The reference classifier fitted on ``training``."""
+    model = reference_classifier()
+    model.fit(training.features, training.labels)
+    return model
+
+
+def run_folders(model: Any, folders: Iterable[Path],
+                duration_s: float) -> list[FolderResult]:
+    return [call_folder(model, Path(f), duration_s) for f in folders]
+
+
+def as_json(results: Sequence[FolderResult]) -> dict[str, Any]:
+    return {r.folder: {"records": r.records, "windows": r.windows, "table": r.table,
+                       "right": r.right, "scored": r.scored,
+                       "accuracy": None if math.isnan(r.accuracy) else r.accuracy}
+            for r in results}
