@@ -174,7 +174,7 @@ def test_shipped_specs_on_the_shared_data(data_dir, tmp_path, capsys) -> None:
         assert report["folders"]["hit_sm"]["records"] == 26
         assert report["folders"]["cwru"]["scored"] == 228
     rand, paper = (out[n]["folders"] for n in ("cwru_randomised", "cwru_paper"))
-    # measured 2026-12-24: 0.763 and 0.762 on the randomised CWRU rig, 0.360 and 0.500 on the
+    # measured 2026-12-24: 0.763 and 0.762 on the randomised CWRU rig, 0.364 and 0.523 on the
     # paper's (the targets, 0.9 and 0.8, are not met)
     assert rand["cwru"]["accuracy"] > 0.7 and rand["hit_sm"]["accuracy"] > 0.7
     assert paper["cwru"]["accuracy"] < 0.5

@@ -10,6 +10,12 @@ after an untimed warm-up run on each cluster:
 - ``dask``: the dataset engine, one single-threaded worker per core, everything (gain and noise,
   indicators, Parquet shards, manifest); ``dask_no_indicators``: the same without indicators
   (the engine's own cost over the integrator: noise, Parquet, Dask);
+- ``dask_rig``: the engine, as ``dask``, on the CWRU rig file with its randomisation
+  (:data:`RIG_CHANGES`: every record through the streaming simulator, the batch integrator
+  having no rig variant), and ``dask_rig_no_indicators`` without indicators (as the transfer
+  specs make them); ``dask_rig_vs_bare``, ``dask_rig_no_indicators_vs_bare`` against ``bare``,
+  the issue's target being at least :data:`RIG_TARGET` (``rig_target_met``: either, in wall
+  time as the issue counts it; ``rig_target_met_cpu_bound``: the same of the CPU-bound rates);
 - ``one_worker``: the engine on one worker (``scaling`` = dask / one_worker);
 - the other arrangement: ``one_worker_all_cores`` (one worker whose batch integrator spreads each
   shard's blocks over every core) and ``all_cores_each`` (a worker per core, each integrator on
@@ -54,6 +60,13 @@ SPEEDS = (1200.0, 1500.0, 1800.0)
 ROUNDS = 2
 MEMORY_SMALL = 1000
 MEMORY_DURATION_S = 0.02
+RIG_CHANGES: dict[str, Any] = {"rig": "cwru_drive_end", "bearing": "6205",
+                               "mode_freq_scale": [0.8, 1.25], "mode_zeta_scale": [0.5, 2.0],
+                               "daq_noise_scale": [0.3, 3.0], "surface_scale": [0.3, 3.0]}
+"""The ``dask_rig`` records: the benchmark's on the CWRU rig, its modes, surface and DAQ noise
+drawn."""
+RIG_TARGET = 0.4
+"""Issue 23: a dataset on rig files at least this share of the bare integrator's records/s."""
 
 
 def bench_spec(records: int, **changes: Any) -> Spec:
@@ -130,19 +143,25 @@ def measure(records: int = 256, memory_records: int = 100_000) -> dict[str, Any]
 
     cores = usable_cores()
     full, plain = bench_spec(records), bench_spec(records, indicators=False)
+    rigged = bench_spec(records, **RIG_CHANGES)
+    rigged_plain = bench_spec(records, indicators=False, **RIG_CHANGES)
     together = functools.partial(run_shard, together=True)
     result: dict[str, Any] = {"records": records, "duration_s": full.duration_s,
                               "fs_hz": full.fs_hz, "cores": cores,
                               "load_before": os.getloadavg()[0]}
     rates: dict[str, list[float]] = {}
     splits: dict[str, dict[str, list[float]]] = {
-        name: {} for name in ("bare", "dask", "dask_no_indicators", "one_worker")}
+        name: {} for name in ("bare", "dask", "dask_no_indicators", "dask_rig",
+                              "dask_rig_no_indicators", "one_worker")}
     with connect(workers=cores) as many, connect(workers=1) as one:
         runs: dict[str, Callable[[], float]] = {
             "bare": lambda: _bare(full, splits["bare"]),
             "dask": lambda: _engine(full, many, split=splits["dask"]),
             "dask_no_indicators": lambda: _engine(plain, many,
                                                   split=splits["dask_no_indicators"]),
+            "dask_rig": lambda: _engine(rigged, many, split=splits["dask_rig"]),
+            "dask_rig_no_indicators": lambda: _engine(rigged_plain, many,
+                                                      split=splits["dask_rig_no_indicators"]),
             "one_worker": lambda: _engine(full, one, split=splits["one_worker"]),
             "one_worker_all_cores": lambda: _engine(full, one, together),
             "all_cores_each": lambda: _engine(full, many, together),
@@ -171,6 +190,14 @@ def measure(records: int = 256, memory_records: int = 100_000) -> dict[str, Any]
     bare = result["bare_records_per_s"]
     result["dask_vs_bare"] = result["dask_records_per_s"] / bare
     result["dask_no_indicators_vs_bare"] = result["dask_no_indicators_records_per_s"] / bare
+    for run in ("dask_rig", "dask_rig_no_indicators"):
+        result[f"{run}_vs_bare"] = result[f"{run}_records_per_s"] / bare
+        result[f"cpu_bound_{run}_records_per_s"] = cores * busy / cpu[run]
+    result["rig_target_met"] = max(result["dask_rig_vs_bare"],
+                                   result["dask_rig_no_indicators_vs_bare"]) >= RIG_TARGET
+    result["rig_target_met_cpu_bound"] = max(
+        result[f"cpu_bound_{run}_records_per_s"] for run in ("dask_rig", "dask_rig_no_indicators")
+    ) >= RIG_TARGET * result["cpu_bound_bare_records_per_s"]
     result["scaling"] = result["dask_records_per_s"] / result["one_worker_records_per_s"]
     result["load_after"] = os.getloadavg()[0]
     if memory_records:
