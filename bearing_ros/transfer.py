@@ -177,8 +177,27 @@ def training_set(dataset: Any, bearing: Bearing) -> Training:
 def tested_records(folder: Path) -> list[Record]:
     """The records of a real folder the benchmark tests: every row of its ``manifest.csv``
     whose role is ``target`` (the faulted bearing's own channel; CWRU's record 174 left out, see
-    :mod:`~bearing_ros.io.real_records`), except CWRU's fan-end faults (another bearing, 6203)."""
-    return [r for r in folder_records(folder) if r.role == "target" and r.faulted != "fan end"]
+    :mod:`~bearing_ros.io.real_records`), except CWRU's fan-end faults (another bearing, 6203).
+
+    Raises:
+        TransferError: for a folder without a readable ``manifest.csv``, one missing a column or
+            with a malformed value, or a record whose rate :func:`check_rate` refuses.
+    """
+    try:
+        recs = [r for r in folder_records(folder) if r.role == "target"
+                and r.faulted != "fan end"]
+    except OSError as exc:
+        raise TransferError(f"{folder}: no readable manifest.csv ({exc.strerror})") from None
+    except KeyError as exc:
+        raise TransferError(f"{folder}/manifest.csv: no column {exc}") from None
+    except ValueError as exc:
+        raise TransferError(f"{folder}/manifest.csv: {exc}") from None
+    for r in recs:
+        try:
+            check_rate(r.fs_hz)
+        except TransferError as exc:
+            raise TransferError(f"{folder}: record {r.record}: {exc}") from None
+    return recs
 
 
 @dataclass

@@ -105,7 +105,12 @@ def test_without_scikit_learn_the_error_is_one_line(monkeypatch, tmp_path, capsy
 @needs_sklearn
 @pytest.mark.parametrize("changes, folder, words", [
     ({"fs_hz": 10000}, True, "sample rate 10000 Hz"),
-    ({}, False, "no manifest.csv"),
+    ({}, False, "no readable manifest.csv"),
+    ({}, "file,record\na.npy,a\n", "manifest.csv: no column 'balls'"),
+    ({}, ",".join(COLUMNS) + "\n" + ",".join(["a.npy", "a", "outer", "drive end", "DE", "",
+                                              "8000", "1797", "", "6205", "9", "7.94", "39.04",
+                                              "0", "g", "10", ""]) + "\n",
+     "record a: sample rate 8000 Hz"),
     ({"mode_zeta_scale": [1, 9]}, True, "mode_zeta_scale: 9 takes modes.zeta"),
 ])
 def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys, changes, folder,
@@ -115,7 +120,8 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys, chan
     real = tmp_path / "real"
     real.mkdir()
     if folder:
-        (real / "manifest.csv").write_text(",".join(COLUMNS) + "\n")
+        (real / "manifest.csv").write_text(folder if isinstance(folder, str)
+                                           else ",".join(COLUMNS) + "\n")
     out = tmp_path / "ds"
     assert main(["bench-transfer", str(spec), "--real", str(real), "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip()

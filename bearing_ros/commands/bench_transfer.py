@@ -42,9 +42,8 @@ def run(args: argparse.Namespace) -> int:
     transfer.require_sklearn()
     spec = load_spec(args.spec)
     transfer.check_rate(spec.fs_hz)
-    for folder in args.real:
-        if not (folder / "manifest.csv").is_file():
-            raise transfer.TransferError(f"{folder}: no manifest.csv")
+    for folder in args.real:  # every folder read and checked before any work
+        transfer.tested_records(folder)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="bench-transfer-") as tmp:
         out = args.output or Path(tmp) / "dataset"
