@@ -96,6 +96,8 @@ def test_manifest_holds_the_rig_and_every_drawn_value(reference: Path) -> None:
     m = bd.open(reference).manifest.to_pandas()
     cwru = load_rig_file(RIGS / "cwru_drive_end.yaml")
     assert set(m["rig"]) == {"cwru_drive_end.yaml", "paper.yaml"}
+    assert "Rig files (`rig` column; one drawn per record): `cwru_drive_end.yaml`, `paper.yaml`" \
+        in (reference / "README.md").read_text()
     for q in RIG_QUANTITIES:
         assert q in m.columns
     assert m["mode_freq_scale"].between(0.8, 1.25).all() and m["mode_freq_scale"].nunique() == 8

@@ -268,6 +268,8 @@ def card_text(plan: Plan, settings: Settings, default_name: str) -> str:
                   "lines and\n  their ratios to background), with its fault call `fault_call` "
                   "and `fault_confidence`." if settings.indicators else
                   " (no indicators: the spec turned them off).")
+    rigs = ("" if not spec.rigs else " Rig files (`rig` column; one drawn per record): "
+            + ", ".join(f"`{r.name}`" for r in spec.rigs) + ".")
     return f"""---
 license: {spec.license.lower()}
 pretty_name: {name}
@@ -283,7 +285,7 @@ this directory: the nonlinear 6-DOF shaft-housing-sensor model with Hertzian bal
 radial clearance and local outer- or inner-race spalls, integrated at a fine step and decimated \
 to {settings.fs_hz:g} Hz. Records are {settings.duration_s:g} s long (after \
 {settings.settle_s:g} s of start-up discarded), two axes (`x`, `y`: the sensor's horizontal and \
-vertical acceleration, m/s^2, {settings.dtype}). Simulated data: a model, not a measured rig.
+vertical acceleration, m/s^2, {settings.dtype}). Simulated data: a model, not a measured rig.{rigs}
 
 Licence: {spec.license}. Records: {len(plan)} in {len(plan.shards)} shards, \
 {size / 1e6:.1f} MB of signal; {kind}. Seed {spec.seed}: the same spec gives the same records.

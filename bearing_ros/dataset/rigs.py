@@ -25,7 +25,7 @@ and every drawn factor are columns of the manifest.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -118,12 +118,11 @@ def check_factors(rig: RigFile, highs: Mapping[str, float]) -> None:
         for section, key in targets:
             part = getattr(r, section)
             for item in part if isinstance(part, tuple) else (part,):
-                value = getattr(item, key)
-                if key in {f.name for f in fields(item)} and value != 0:
-                    reason = LIMITS[limit_name(section, key)].refusal(abs(value))
-                    if reason:
-                        raise ValueError(f"{q}: {highs[q]:g} takes {section}.{key} of "
-                                         f"{rig.name} out of range ({reason})")
+                # a participation's sign is the sensor's side: its size is what the range bounds
+                reason = LIMITS[limit_name(section, key)].refusal(abs(getattr(item, key)))
+                if reason:
+                    raise ValueError(f"{q}: {highs[q]:g} takes {section}.{key} of {rig.name} "
+                                     f"out of range ({reason})")
 
 
 def realism_on(rig: Rig) -> bool:
