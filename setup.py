@@ -50,6 +50,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config/rigs", glob("config/rigs/*.yaml")),
+        (f"share/{PACKAGE}/config/transfer", glob("config/transfer/*.yaml")),
         (f"share/{PACKAGE}/config", glob("config/*.yaml") + glob("config/*.xml")
          + glob("config/*.json")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
@@ -71,8 +72,10 @@ setup(
         "pandas>=2",  # the datasets' tables as DataFrames (docs/datasets.md)
         *ROS_WHEELS,
     ],
-    extras_require={"test": ["pytest>=7", "pytest-xdist>=3", "rosbags>=0.9", "ruff>=0.6"],
-                    "colcon": ["colcon-common-extensions>=0.3"]},
+    extras_require={"test": ["pytest>=7", "pytest-xdist>=3", "rosbags>=0.9", "ruff>=0.6",
+                             "scikit-learn>=1.3"],  # the ml extra's tests run in every tier
+                    "colcon": ["colcon-common-extensions>=0.3"],
+                    "ml": ["scikit-learn>=1.3"]},
     zip_safe=True,
     maintainer="bearing_ros developers",
     maintainer_email="dev@bearing-ros.invalid",
