@@ -48,6 +48,7 @@
   <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-rosbags-pip</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>python3-sklearn</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

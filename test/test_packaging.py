@@ -52,6 +52,8 @@ DEPENDENCIES: tuple[tuple[str | None, tuple[str, ...]], ...] = (
     ("test: pytest-xdist", ("python3-pytest-xdist",)),
     ("test: rosbags", ("python3-rosbags-pip",)),
     ("test: ruff", ("python3-ruff-pip",)),
+    # the ml extra's classifier (bench-transfer): its tests run in every tier
+    ("test: scikit-learn", ("python3-sklearn",)),
 )
 """Every dependency, once. The ``colcon`` extra (colcon itself, the build tool) is no dependency
 of the package and has no key."""
