@@ -30,6 +30,11 @@ from .lines import FAMILY_CALL
 
 FAULTS: tuple[str, ...] = ("none", "outer", "inner", "ball", "unknown")
 """Values of the fault decision."""
+FAULT_CALLS: tuple[str, ...] = ("outer", "inner", "ball")
+"""The values that name a fault (a false alarm on a healthy bearing)."""
+RIGHT_CALL: dict[str, str] = {"normal": "none", "outer": "outer", "inner": "inner", "ball": "ball"}
+"""The right call on a record of each condition (:data:`~bearing_ros.physics.model.CONDITIONS`):
+what the benchmarks count right."""
 
 FAULT_FAMILY = {"outer": "bpfo", "inner": "bpfi", "ball": "bsf2"}
 """The named envelope line of each fault's family (a ball defect strikes both races: 2 BSF)."""

@@ -29,6 +29,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ..analysis.decision import RIGHT_CALL
 from ..physics.bearing import Bearing
 from ..physics.model import Operating, Structure, make_model
 
@@ -52,7 +53,6 @@ CARRY_POINTS: tuple[tuple[float, float], ...] = (
     (1650.0, 2100.0))
 """(rpm, load) the baseline is carried to: loads x0.6-1.5, speeds x0.6-1.2 of its point."""
 CARRY_CONDITIONS = ("outer", "inner", "ball")
-EXPECTED = {"normal": "none", "outer": "outer", "inner": "inner", "ball": "ball"}
 
 
 def test_rigs(count: int = TEST_RIGS, seed: int = RIG_SEED) -> list[dict[str, float]]:
@@ -133,7 +133,7 @@ def summary(cases: Sequence[Case]) -> dict[str, float]:
     answered = [c for c in cases if math.isfinite(c.estimate_um)]
     out = {"cases": len(cases), "honest": float(np.mean([c.honest for c in cases])),
            "answered": len(answered) / len(cases),
-           "fault_right": float(np.mean([c.fault == EXPECTED[c.condition] for c in cases]))}
+           "fault_right": float(np.mean([c.fault == RIGHT_CALL[c.condition] for c in cases]))}
     if answered:
         out["mae_um"] = float(np.mean([abs(c.estimate_um - c.clearance_um) for c in answered]))
         out["interval_um"] = float(np.mean([c.high_um - c.low_um for c in answered]))

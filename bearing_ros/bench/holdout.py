@@ -15,14 +15,14 @@ The held-out rig is then judged with them and with the defaults.
 from __future__ import annotations
 
 import itertools
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from typing import Sequence
 
-from ..analysis.decision import decide
+from ..analysis.decision import RIGHT_CALL, decide
 from ..analysis.diagnostics import analyze
 from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..io.labelled import LabelledRecord
+from .real import process_map
 
 GRID: dict[str, tuple[float, ...]] = {
     "bands": (1, 3, 6),
@@ -30,7 +30,6 @@ GRID: dict[str, tuple[float, ...]] = {
     "depth_ratio": (1.25, 1.5, 2.0, 3.0),
 }
 """The values tried for each constant chosen on real records (the defaults among them)."""
-EXPECTED = {"normal": "none", "outer": "outer", "inner": "inner", "ball": "ball"}
 
 Setting = tuple[float, ...]
 """One value of each constant of :data:`GRID`, in its order."""
@@ -69,7 +68,7 @@ def _distance(setting: Setting) -> int:
 
 def choose(records: Sequence[tuple[LabelledRecord, dict[Setting, str]]]) -> Setting:
     """The setting with the most of ``records`` right; of equals, the nearest the defaults."""
-    return max(settings(), key=lambda s: (sum(c[s] == EXPECTED[r.condition] for r, c in records),
+    return max(settings(), key=lambda s: (sum(c[s] == RIGHT_CALL[r.condition] for r, c in records),
                                           -_distance(s)))
 
 
@@ -78,11 +77,7 @@ def holdout(records: Sequence[LabelledRecord], workers: int = 1) -> list[dict]:
     held-out rig's records right with them and with the defaults, per condition. Only
     ``target`` records count."""
     targets = [r for r in records if r.role == "target"]
-    if workers > 1 and len(targets) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            judged = list(zip(targets, pool.map(calls, targets, chunksize=1)))
-    else:
-        judged = [(r, calls(r)) for r in targets]
+    judged = list(zip(targets, process_map(calls, targets, workers)))
     default = tuple(getattr(DiagnosticsConfig(), name) for name in GRID)
     out = []
     for rig in sorted({r.rig for r in targets}):
@@ -92,18 +87,18 @@ def holdout(records: Sequence[LabelledRecord], workers: int = 1) -> list[dict]:
             continue
         chosen = choose(train)
         rows = {}
-        for condition in EXPECTED:
+        for condition in RIGHT_CALL:
             these = [(r, c) for r, c in test if r.condition == condition]
             if these:
                 rows[condition] = {
                     "n": len(these),
-                    "right_chosen": sum(c[chosen] == EXPECTED[condition] for _, c in these),
-                    "right_default": sum(c[default] == EXPECTED[condition] for _, c in these)}
+                    "right_chosen": sum(c[chosen] == RIGHT_CALL[condition] for _, c in these),
+                    "right_default": sum(c[default] == RIGHT_CALL[condition] for _, c in these)}
         out.append({"held_out": rig, "trained_on": sorted({r.rig for r, _ in train}),
                     "chosen": dict(zip(GRID, chosen)),
-                    "train_right_chosen": sum(c[chosen] == EXPECTED[r.condition]
+                    "train_right_chosen": sum(c[chosen] == RIGHT_CALL[r.condition]
                                               for r, c in train),
-                    "train_right_default": sum(c[default] == EXPECTED[r.condition]
+                    "train_right_default": sum(c[default] == RIGHT_CALL[r.condition]
                                                for r, c in train),
                     "train_n": len(train), "conditions": rows})
     return out

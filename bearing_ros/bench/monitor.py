@@ -55,7 +55,6 @@ GRID_SETTLE_S = 0.55
 GRID_SEED = 777
 HEALTHY_POINTS = ((900.0, 800.0), (1100.0, 2400.0), (1350.0, 1600.0), (1800.0, 3200.0))
 """(rpm, load N) of the healthy bench: the corners and the middle of the datasets' ranges."""
-FAULT_CALLS = ("outer", "inner", "ball")
 EXPECTED_FAULT = {"normal": "none", "outer": "outer", "inner": "inner"}
 BENCH_CONDITIONS = tuple(EXPECTED_FAULT)
 """The conditions of the monitor's grid (those with an expected call above)."""
@@ -126,6 +125,7 @@ def evaluate_point(bearing: Bearing, calibrator: Calibrator, rpm: float, load_n:
 def summarize(results: Sequence[CaseResult]) -> dict[str, object]:
     """Fault accuracy overall; per condition the cases without a clearance, and over those with
     one the clearance MAE, largest error, coverage and mean interval width."""
+    from ..analysis.decision import FAULT_CALLS
     normal = [r for r in results if r.condition == "normal"]
     summary: dict[str, object] = {
         "cases": len(results),
@@ -171,6 +171,7 @@ def run_grid(bearing: Bearing, calibrator: Calibrator, **mismatch: float) -> dic
 
 def run_healthy(bearing: Bearing, calibrator: Calibrator) -> dict[str, object]:
     """The healthy bench (see the module docstring)."""
+    from ..analysis.decision import FAULT_CALLS
     results: list[CaseResult] = []
     t0 = time.perf_counter()
     for rpm, load in HEALTHY_POINTS:

@@ -27,17 +27,15 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Callable, Iterable, Sequence, TypeVar
 
-from ..analysis.decision import FAULTS
+from ..analysis.decision import FAULT_CALLS, FAULTS, RIGHT_CALL
 from ..analysis.diagnostics import analyze
 from ..io.labelled import ROLES, LabelledRecord, RowProblem, read_folder
 from ..io.records import UNITS
 
-FAULT_CALLS = ("outer", "inner", "ball")
-"""The calls that name a fault."""
-EXPECTED = {"normal": "none", "outer": "outer", "inner": "inner", "ball": "ball"}
-"""The right call of each condition."""
+T = TypeVar("T")
+R = TypeVar("R")
 STATED = "stated"
 MODEL = "model"
 """The key of the call with the model (at the stated speed)."""
@@ -108,6 +106,15 @@ def judge(record: LabelledRecord, offsets: Sequence[float] = (),
     return Judged(record, calls, time.perf_counter() - t0)
 
 
+def process_map(fn: Callable[[T], R], items: Sequence[T], workers: int) -> list[R]:
+    """``[fn(i) for i in items]``, on ``workers`` processes when there are more than one (and
+    more than one item)."""
+    if workers > 1 and len(items) > 1:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            return list(pool.map(fn, items, chunksize=1))
+    return [fn(i) for i in items]
+
+
 def _judge_args(args: tuple[LabelledRecord, tuple[float, ...], ModelSettings | None]
                 ) -> Judged:
     return judge(*args)
@@ -130,11 +137,7 @@ def judge_folders(folders: Iterable[str | Path], offsets: Sequence[float] = (),
         records += recs
         problems += probs
     todo = [(r, tuple(offsets), model) for r in records if r.role != "excluded"]
-    if workers > 1 and len(todo) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            judged = list(pool.map(_judge_args, todo, chunksize=1))
-    else:
-        judged = [_judge_args(t) for t in todo]
+    judged = process_map(_judge_args, todo, workers)
     judged += [Judged(r) for r in records if r.role == "excluded"]
     return judged, problems
 
@@ -150,18 +153,18 @@ def tables(judged: Sequence[Judged], roles: Sequence[str] = ("target",), call: s
         r = j.record
         if r.role in roles and call in j.calls:
             groups.setdefault((r.folder, r.rig, r.role, r.condition), []).append(j)
-    order = {c: i for i, c in enumerate((*ROLES, *EXPECTED))}
+    order = {c: i for i, c in enumerate((*ROLES, *RIGHT_CALL))}
     rows = []
     for (folder, rig, role, condition), js in sorted(
             groups.items(), key=lambda kv: (kv[0][0], kv[0][1], order[kv[0][2]], order[kv[0][3]])):
-        stated = Counter(j.calls[call].fault for j in js)
-        right = stated[EXPECTED[condition]]
+        counts = Counter(j.calls[call].fault for j in js)
+        right = counts[RIGHT_CALL[condition]]
         offsets = [k for k in js[0].calls if k not in (STATED, MODEL)] if call == STATED else []
         rows.append({
             "folder": folder, "rig": rig, "role": role, "condition": condition, "n": len(js),
-            "calls": {c: stated[c] for c in FAULTS}, "right": right,
+            "calls": {c: counts[c] for c in FAULTS}, "right": right,
             "accuracy": right / len(js),
-            "false_alarms": sum(stated[c] for c in FAULT_CALLS) if condition == "normal" else 0,
+            "false_alarms": sum(counts[c] for c in FAULT_CALLS) if condition == "normal" else 0,
             "kept": {k: sum(j.calls[k].fault == j.calls[STATED].fault for j in js)
                      for k in offsets},
             "other_fault": {k: sum(j.calls[k].fault in FAULT_CALLS
