@@ -142,12 +142,15 @@ def test_simulator_settings_read_the_file_and_take_a_live_gain(tmp_path) -> None
 RIGS = REPO / "config" / "rigs"
 
 
-def test_the_shipped_paper_rig_is_the_default_and_the_cwru_rig_says_what_it_fitted() -> None:
+def test_the_shipped_paper_rig_is_the_default_and_the_fitted_rigs_say_what_they_fitted() -> None:
     assert load_rig_file(RIGS / "paper.yaml") == Rig()
     cwru = load_rig_file(RIGS / "cwru_drive_end.yaml")
     assert json.loads(cwru.fitted_on)["record"] == "cwru_97_Normal_0_DE.npy"
     assert cwru.realism.modes and cwru.realism.surface.on and cwru.realism.daq.on
     assert any("impact level is not predicted" in line for line in cwru.not_identified)
+    for rig, record in (("hit_sm_sq", "SQ_Normal_900.npy"), ("hit_sm_sb", "SB_Normal_900.npy")):
+        fitted = load_rig_file(RIGS / f"{rig}.yaml")
+        assert json.loads(fitted.fitted_on)["record"] == record and fitted.realism.modes
 
 
 def test_a_rig_file_round_trips_through_its_mapping(tmp_path) -> None:

@@ -135,10 +135,9 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys) -> None:
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump(SPEC))
     reports = []
-    for run in ("one", "two"):
-        argv = ["bench-transfer", str(spec), "--real", str(tmp_path / "real"), "--json",
-                "--workers", "2"]
-        assert main(argv + (["-o", str(tmp_path / "kept")] if run == "two" else [])) == 0
+    for _ in ("made", "reused"):  # the dataset's own determinism: test_dataset_rigs
+        assert main(["bench-transfer", str(spec), "--real", str(tmp_path / "real"), "--json",
+                     "--workers", "2", "-o", str(tmp_path / "kept")]) == 0
         reports.append(json.loads(capsys.readouterr().out))
     one, two = reports
     seen = one["trained_on"]
@@ -152,7 +151,7 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys) -> None:
     assert sum(sum(row.values()) for row in table.values()) == 8
     assert sum(table["outer"].values()) == 2 and sum(table["ball"].values()) == 2
     assert real["scored"] == 6 and real["accuracy"] == real["right"] / 6
-    assert one["folders"] == two["folders"]  # deterministic, to the last digit
+    assert one["folders"] == two["folders"]  # training and testing deterministic, to the digit
     assert (tmp_path / "kept" / "manifest.parquet").is_file()
     assert main(["bench-transfer", str(spec), "--real", str(tmp_path / "real"), "-o",
                  str(tmp_path / "kept")]) == 0  # reused: verified, nothing made
