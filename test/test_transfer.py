@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -158,6 +159,19 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys) -> None:
     text = capsys.readouterr().out
     assert "no real record used in training" in text and "true / called" in text
     assert "rigs: cwru_drive_end.yaml (16 records)" in text
+    run_own_model_recipe(tmp_path / "kept", tmp_path / "real")
+    said = capsys.readouterr().out.splitlines()
+    counts = {m[1]: int(m[3]) for m in (re.fullmatch(r"(\w+): (\d+) of (\d+) windows right", line)
+                                        for line in said) if m and int(m[2]) <= int(m[3])}
+    assert counts == {"normal": 2, "outer": 4, "inner": 2, "ball": 2}  # x, a fan-end target, too
+
+
+def run_own_model_recipe(dataset: Path, real: Path) -> None:
+    """docs/datasets.md's "own model" recipe, with its two folders set to these."""
+    page = (REPO / "docs" / "datasets.md").read_text()
+    code = re.search(r"<!-- own model recipe -->\n```python\n(.*?)```", page, re.S).group(1)
+    assert code.count('"DATASET"') == 1 and code.count('"REAL"') == 1
+    exec(code.replace('"DATASET"', repr(str(dataset))).replace('"REAL"', repr(str(real))), {})
 
 
 @pytest.mark.slow
@@ -167,7 +181,7 @@ def test_shipped_specs_on_the_shared_data(data_dir, tmp_path, capsys) -> None:
     if not all((f / "manifest.csv").is_file() for f in folders):
         pytest.skip(f"no real records (cwru/, hit_sm/) under {data_dir}")
     out = {}
-    for name in ("cwru_randomised", "cwru_paper"):
+    for name in ("cwru_randomised", "cwru_paper", "hit_sm_randomised"):
         argv = ["bench-transfer", str(REPO / "config" / "transfer" / f"{name}.yaml"), "--real",
                 *map(str, folders), "--exclude", "cwru:174", "--json"]
         assert main(argv) == 0
@@ -178,9 +192,14 @@ def test_shipped_specs_on_the_shared_data(data_dir, tmp_path, capsys) -> None:
         assert report["folders"]["cwru"]["records"] == 40  # drive end and normal, 174 left out
         assert report["folders"]["hit_sm"]["records"] == 26
         assert report["folders"]["cwru"]["scored"] == 228
-    rand, paper = (out[n]["folders"] for n in ("cwru_randomised", "cwru_paper"))
+    rand, paper, hit = (out[n]["folders"] for n in ("cwru_randomised", "cwru_paper",
+                                                     "hit_sm_randomised"))
     # measured 2026-12-24: 0.763 and 0.762 on the randomised CWRU rig, 0.364 and 0.523 on the
-    # paper's (the issue's targets, 0.9 and 0.8, are not met)
+    # paper's (the CWRU target, 0.9, is not met); HIT-SM on its own two rigs 0.823 (its target
+    # 0.8; seeds 24 and 25: 0.823, 0.815)
     assert rand["cwru"]["accuracy"] > 0.7 and rand["hit_sm"]["accuracy"] > 0.7
+    assert hit["hit_sm"]["accuracy"] >= 0.8
+    assert out["hit_sm_randomised"]["trained_on"]["rigs"] == {"hit_sm_sq.yaml": 195,
+                                                             "hit_sm_sb.yaml": 205}
     assert paper["cwru"]["accuracy"] < 0.5
     assert rand["cwru"]["accuracy"] > paper["cwru"]["accuracy"] + 0.3
