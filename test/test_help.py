@@ -31,6 +31,7 @@ def test_every_command_has_help(capsys) -> None:
 @pytest.mark.parametrize("argv, words", [
     (("bench",), "about 30 s"),
     (("bench-monitor",), "about 20 s"),
+    (("bench-rig",), "about 10 s"),
     (("bench-monitor",), "--grid instead: fault call and clearance accuracy over 108 simulated "
                          "records (about 1 min"),
     (("bench-pairs",), "about 3 min with the defaults"),

@@ -141,6 +141,15 @@ def working_rate(fs_hz: float, top_hz: float) -> float:
     return fs_hz / max(1, int(fs_hz * BAND_TOP_FRACTION // top_hz))
 
 
+def resample(x: np.ndarray, fs_hz: float, to_hz: float) -> np.ndarray:
+    """``x`` at ``fs_hz`` resampled to ``to_hz`` (polyphase, Kaiser-windowed FIR, the rate ratio
+    as a fraction of denominator at most 1000); ``x`` itself when the rates are equal."""
+    if to_hz == fs_hz:
+        return x
+    ratio = Fraction(to_hz / fs_hz).limit_denominator(1000)
+    return signal.resample_poly(x, ratio.numerator, ratio.denominator, window=("kaiser", 8.0))
+
+
 def source_spectrum(model: Model, fs_hz: float, surface: Surface = PRIOR_SURFACE,
                     seed: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """PSD (N^2/Hz) of the y bearing force of ``model`` with ``surface`` at ``fs_hz``."""
@@ -224,9 +233,7 @@ def fit_rig(x: np.ndarray, fs_hz: float, model: Model, *,
     if not 1 <= n_modes <= 32:
         raise ValueError("the number of modes must lie in [1, 32]")
     work = working_rate(fs_hz, high)
-    if work != fs_hz:
-        ratio = Fraction(work / fs_hz).limit_denominator(1000)
-        x = signal.resample_poly(x, ratio.numerator, ratio.denominator, window=("kaiser", 8.0))
+    x = resample(x, fs_hz, work)
     f, p = welch_psd(x, work)
     _, s_force = source_spectrum(model, work)
     tones = find_tones(f, p, s_force, (low, high))

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 
-from .common import add_calibration_arguments
+from .common import add_calibration_arguments, add_pool_arguments
 
 
 def _factor(text: str) -> float:
@@ -53,17 +52,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "paper rig's model: calibrates each operating point on first use, "
                         "cached; records whose units are not g or m/s^2 are left out)")
     add_calibration_arguments(p)
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1,
-                   help="processes judging records (default: every core)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_pool_arguments(p, "judging records")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..bench.real import ModelSettings, judge_folders, report, text
 
-    if args.workers < 1:
-        raise ValueError("--workers must be at least 1")
     model = ModelSettings(args.calibration_cache, args.surface, args.exact_rig) \
         if args.model else None
     judged, problems = judge_folders(args.folders, args.rpm_off, args.exclude, args.workers,

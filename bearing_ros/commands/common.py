@@ -7,6 +7,7 @@ what its own options need (``bearing-ros COMMAND --help`` stays quick; see :mod:
 from __future__ import annotations
 
 import argparse
+import os
 from dataclasses import fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
@@ -50,6 +51,26 @@ def add_limited_argument(parser: argparse.ArgumentParser, name: str, default: An
         text += " (default %(default)s)"
     parser.add_argument(option or "--" + name.replace("_", "-"), type=limited(limit),
                         default=default, help=text)
+
+
+def process_count(text: str) -> int:
+    """``--workers``'s value: a whole number of processes, at least 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number of at least 1, got "
+                                         f"{text[:40]!r}")
+    return n
+
+
+def add_pool_arguments(parser: argparse.ArgumentParser, doing: str) -> None:
+    """``--workers`` (processes ``doing`` its records, default every core) and ``--json``, as
+    the benches on folders of records take them."""
+    parser.add_argument("--workers", type=process_count, default=os.cpu_count() or 1,
+                        help=f"processes {doing} (default: every core)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def add_operating_arguments(parser: argparse.ArgumentParser, *names: str) -> None:

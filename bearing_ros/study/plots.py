@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
@@ -13,6 +13,9 @@ from ..analysis.estimator import HealthReport
 from ..analysis.offline import Settings
 from ..analysis.status import clearance_text
 from ..physics.bearing import fault_frequencies
+
+if TYPE_CHECKING:
+    from ..bench.rig import Pair
 
 
 def pyplot() -> Any:
@@ -76,3 +79,30 @@ def report_figure(path: Path, x: np.ndarray, settings: Settings, report: HealthR
     axes[2].legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     save_figure(fig, path, "--plot")
+
+
+def rig_overlay_figure(path: Path, pairs: Sequence["Pair"]) -> None:
+    """``bearing-ros bench-rig --figure``: per pair (:class:`~bearing_ros.bench.rig.Pair`, one
+    row each) the real and simulated Welch PSD (dB of the record's units^2/Hz) and squared
+    envelope spectra (log scale, in the real record's analysis band, up to 4 BPFI)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(len(pairs), 2, figsize=(10, 2.2 * len(pairs)), squeeze=False)
+    for (ax_p, ax_e), p in zip(axes, pairs):
+        r = p.case.record
+        what = f"{p.case.bench} {r.record} ({r.condition}, {r.rpm:g} rpm)"
+        for m, label, style in ((p.real, "real", dict(lw=0.7, color="k")),
+                                (p.sim, "simulated", dict(lw=0.7, color="tab:red", alpha=0.8))):
+            ax_p.plot(p.freqs_hz, 10 * np.log10(np.maximum(m.psd, 1e-300)), label=label, **style)
+            env = m.envelope
+            top = 4 * fault_frequencies(r.bearing, r.rpm).bpfi_hz
+            keep = (env.freqs_hz > 0) & (env.freqs_hz <= top)
+            ax_e.semilogy(env.freqs_hz[keep], env.amplitude[keep], label=label, **style)
+        unit = r.units if r.units in ("g", "m/s^2") else "unit"
+        ax_p.set(xlim=(0, 0.5 * p.fs_hz), ylabel=f"PSD (dB {unit}$^2$/Hz)", title=what)
+        lo, hi = p.real.band_hz
+        ax_e.set(ylabel=f"envelope ({unit}$^2$)", title=f"envelope of {lo:.0f}-{hi:.0f} Hz")
+        ax_p.legend(loc="upper right", fontsize=7)
+    axes[-1][0].set_xlabel("frequency (Hz)")
+    axes[-1][1].set_xlabel("envelope frequency (Hz)")
+    fig.tight_layout()
+    save_figure(fig, path, "--figure")
