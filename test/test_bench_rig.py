@@ -118,7 +118,7 @@ def _bench(capsys, *argv: str) -> tuple[int, str, str]:
     return status, got.out, got.err
 
 
-def test_the_command_on_a_tiny_folder(capsys, tiny) -> None:
+def test_the_command_on_a_tiny_folder(capsys, tiny, tmp_path) -> None:
     argv = ("--data", str(tiny), "--seconds", "1", "--workers", "1", "--json")
     status, out, err = _bench(capsys, *argv)
     assert status == 0, err
@@ -144,8 +144,18 @@ def test_the_command_on_a_tiny_folder(capsys, tiny) -> None:
     assert err.count("bench-rig: ") == len(rep["missing"])
     status, again, _ = _bench(capsys, *argv)  # fixed seeds: the same numbers
     assert json.loads(again)["rows"] == rep["rows"]
-    status, table, _ = _bench(capsys, *argv[:-1])
+    figure = tmp_path / "overlay.png"
+    status, table, err = _bench(capsys, *argv[:-1], "--figure", str(figure))
     assert status == 0 and "healthy_rms x" in table and "met: " in table
+    assert "skipped: cwru: record 197 is not in" in table and err == ""  # listed once
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_record_shorter_than_compared_is_a_row_naming_it(capsys, tiny) -> None:
+    status, out, err = _bench(capsys, "--data", str(tiny), "--seconds", "2", "--workers", "1")
+    assert status == 0, err
+    assert "130             outer     1797  not judged: " in out
+    assert "cwru_130_OR007at6_0_DE.npy: holds 1.20 s, less than the 2 s compared" in out
 
 
 def test_nothing_to_bench_is_one_line_and_status_2(capsys, tmp_path) -> None:

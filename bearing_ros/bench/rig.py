@@ -60,8 +60,8 @@ SETTLE_S = 0.2
 SEED = 2
 CAGE_SLIP = 0.01
 DEPTH_MM = 0.2794
-"""Spall depth: CWRU's 0.011 in EDM holes (HIT-SM's depth is not stated: taken alike; it caps
-the ball's drop only beyond it)."""
+"""Spall depth: CWRU's 0.011 in EDM holes (HIT-SM's is not stated: taken alike). It caps the
+ball's drop into the spall, which at these widths stays below it (0.14 mm at 2.05 mm)."""
 PROFILE = "geometric"
 """The spall profile simulated (the ball's drop follows its path over the edges)."""
 TARGETS: dict[str, tuple[str, float]] = {
@@ -227,19 +227,30 @@ class Pair:
     error: str = ""
 
 
+FITTED_KEYS = ("work_fs_hz", "load_n", "clearance_um", "bearing")
+"""What the bench reads of a rig file's ``fitted_on`` (``fit-rig`` writes them)."""
+
+
 def simulated(case: Case) -> tuple[np.ndarray, float]:
     """The case's rig simulated for its record (y, the load direction), in the record's units,
-    and the rig's working rate, Hz."""
+    and the rig's working rate, Hz.
+
+    Raises:
+        ValueError: for a rig file whose ``fitted_on`` lacks one of :data:`FITTED_KEYS`.
+    """
     rig = load_rig_file(case.rig_path)
     fitted = json.loads(rig.fitted_on or "{}")
-    fs = float(fitted.get("work_fs_hz", 12000.0))
+    absent = [k for k in FITTED_KEYS if k not in fitted]
+    if absent:
+        raise ValueError(f"{case.rig_path.name}: fitted_on has no {', '.join(absent)} (a rig "
+                         "file written by fit-rig has them)")
+    fs = float(fitted["work_fs_hz"])
     r = case.record
-    op = Operating(rpm=r.rpm, load_n=float(fitted.get("load_n", 400.0)),
-                   clearance_um=float(fitted.get("clearance_um", 10.0)), condition=r.condition,
+    op = Operating(rpm=r.rpm, load_n=float(fitted["load_n"]),
+                   clearance_um=float(fitted["clearance_um"]), condition=r.condition,
                    defect_width_mm=case.width_mm or Operating().defect_width_mm,
                    defect_depth_mm=DEPTH_MM, defect_profile=PROFILE)
-    model = make_model(get_bearing(str(fitted.get("bearing", r.bearing.name))), op,
-                       rig.structure)
+    model = make_model(get_bearing(str(fitted["bearing"])), op, rig.structure)
     y = simulate(model, case.seconds, fs, settle_s=SETTLE_S, seed=SEED, cage_slip=CAGE_SLIP,
                  realism=rig.realism)[1]
     return rig.sensor_gain * y / UNITS.get(r.units, 1.0), fs

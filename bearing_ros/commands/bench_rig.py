@@ -51,8 +51,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--figure {args.figure}: the figure is a PNG; give NAME.png")
     data = args.data or Path(os.environ.get(DATA_ENV) or DEFAULT_DATA)
     todo, missing = cases(data, config_dir() / "rigs", seconds)
-    for line in missing:
-        print(f"bench-rig: {line}", file=sys.stderr)
+    if args.json or not todo:  # (the table lists them itself)
+        for line in missing:
+            print(f"bench-rig: {line}", file=sys.stderr)
     if not todo:
         raise ValueError(f"{data}: none of the bench's records found")
     t0 = time.perf_counter()
@@ -68,5 +69,8 @@ def run(args: argparse.Namespace) -> int:
         if shown:
             rig_overlay_figure(args.figure, shown)
             rep["figure"] = str(args.figure)
+        else:
+            print(f"bench-rig: --figure: none of the records it shows was judged; "
+                  f"{args.figure} not written", file=sys.stderr)
     print(json.dumps(rep) if args.json else text(rep))
     return 0
