@@ -152,6 +152,11 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys) -> None:
     assert sum(sum(row.values()) for row in table.values()) == 8
     assert sum(table["outer"].values()) == 2 and sum(table["ball"].values()) == 2
     assert real["scored"] == 6 and real["accuracy"] == real["right"] / 6
+    by_record = real["by_record"]
+    assert sorted(by_record) == ["b1", "i1", "n1", "o1"]  # x left out
+    assert by_record["o1"]["condition"] == "outer" and sum(by_record["o1"]["calls"].values()) == 2
+    assert sum(by_record[n]["calls"][c] for n in by_record
+               for c in (by_record[n]["condition"],) if c != "ball") == real["right"]
     assert one["folders"] == two["folders"]  # training and testing deterministic, to the digit
     assert (tmp_path / "kept" / "manifest.parquet").is_file()
     assert main(["bench-transfer", str(spec), "--real", str(tmp_path / "real"), "-o",

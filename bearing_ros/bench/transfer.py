@@ -202,12 +202,14 @@ def tested_records(folder: Path, exclude: Iterable[str] = ()) -> list[LabelledRe
 
 @dataclass
 class FolderResult:
-    """One real folder's calls: ``table[true][called]`` window counts over :data:`LABELS`."""
+    """One real folder's calls: ``table[true][called]`` window counts over :data:`LABELS`;
+    ``by_record[record]``: the record's condition and its windows' calls (counts by call)."""
 
     folder: str
     records: int
     windows: int
     table: dict[str, dict[str, int]]
+    by_record: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def scored(self) -> int:
@@ -228,16 +230,20 @@ def call_folder(model: Any, folder: Path, duration_s: float, exclude: Iterable[s
     """Call every window of the folder's tested records with ``model``."""
     recs = tested_records(folder, exclude)
     table = {t: {c: 0 for c in LABELS} for t in LABELS}
+    by_record: dict[str, dict[str, Any]] = {}
     count = 0
     for r in recs:
         rows = np.array([window_features(w, r.bearing, r.rpm)
                          for w in windows(r.samples(), r.fs_hz, duration_s)])
         if not len(rows) or r.condition not in table:
             continue
+        calls = {c: 0 for c in LABELS}
         for called in model.predict(rows):
             table[r.condition][str(called)] += 1
+            calls[str(called)] += 1
+        by_record[r.record] = {"condition": r.condition, "calls": calls}
         count += len(rows)
-    return FolderResult(folder.name, len(recs), count, table)
+    return FolderResult(folder.name, len(recs), count, table, by_record)
 
 
 def table_lines(result: FolderResult) -> list[str]:
@@ -249,6 +255,12 @@ def table_lines(result: FolderResult) -> list[str]:
         lines.append(f"{t:<14}" + "".join(f"{result.table[t][c]:>{width}}" for c in LABELS))
     lines.append(f"accuracy ({', '.join(SCORED_LABELS)}): {result.accuracy:.4f} "
                  f"({result.right} of {result.scored} windows; ball reported, no target)")
+    missed = [f"{name} ({c['condition']}: " + ", ".join(f"{n} {call}" for call, n in
+                                                      c["calls"].items() if n) + ")"
+              for name, c in result.by_record.items() if c["condition"] in SCORED_LABELS
+              and c["calls"][c["condition"]] < sum(c["calls"].values()) / 2]
+    if missed:
+        lines.append(f"records called wrong in most windows: {'; '.join(missed)}")
     return lines
 
 
@@ -266,6 +278,6 @@ def run_folders(model: Any, folders: Iterable[Path], duration_s: float,
 
 def as_json(results: Sequence[FolderResult]) -> dict[str, Any]:
     return {r.folder: {"records": r.records, "windows": r.windows, "table": r.table,
-                       "right": r.right, "scored": r.scored,
+                       "by_record": r.by_record, "right": r.right, "scored": r.scored,
                        "accuracy": None if math.isnan(r.accuracy) else r.accuracy}
             for r in results}
