@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,11 +15,11 @@ import yaml
 from scipy import stats
 
 from bearing_ros import cli
-from bearing_ros.analysis.rigfit import PRIOR_SURFACE, fit_rig, refusal, welch_psd
+from bearing_ros.analysis.rigfit import PRIOR_SURFACE, Healthy, fit_rig, refusal, welch_psd
 from bearing_ros.io.records import STANDARD_GRAVITY
 from bearing_ros.physics.integrator import simulate
 from bearing_ros.physics.model import Operating, make_model
-from bearing_ros.physics.rig import Daq, Mode, Realism, Rig, load_rig_file
+from bearing_ros.physics.rig import Daq, Mode, Realism, Rig, Tone, load_rig_file
 
 from conftest import SHARED_DATA
 
@@ -73,13 +74,13 @@ def test_a_record_that_cannot_be_fitted_is_refused_with_the_reason(make, words) 
     x, fs = make()
     assert words in refusal(x, fs)
     with pytest.raises(ValueError, match=words):
-        fit_rig(x, fs, make_model("6205", OPERATING))
+        fit_rig([Healthy(x, fs, make_model("6205", OPERATING))])
 
 
 def test_a_bad_band_is_refused() -> None:
     x = np.random.default_rng(0).standard_normal(24000)
     with pytest.raises(ValueError, match="band must satisfy"):
-        fit_rig(x, FS, make_model("6205", OPERATING), band=(100.0, 6000.0))
+        fit_rig([Healthy(x, FS, make_model("6205", OPERATING))], band=(100.0, 6000.0))
 
 
 def kurtosis_and_rms(x: np.ndarray, fs: float, band: tuple[float, float]) -> tuple[float, float]:
@@ -100,7 +101,7 @@ def test_a_rig_fitted_on_a_real_healthy_record_simulates_its_level(name, fs, rpm
         pytest.skip(f"{name} not found under {SHARED_DATA}")
     x = np.load(path).astype(float) * scale
     model = make_model("6205", Operating(rpm=rpm, load_n=load_n, clearance_um=10))
-    fit = fit_rig(x, fs, model)
+    fit = fit_rig([Healthy(x, fs, model)])
     work = fit.work_fs_hz
     sim = simulate(model, 4.0, work, settle_s=0.2, seed=2, realism=fit.rig.realism)[1]
     band = (200.0, 0.4 * work)
@@ -113,3 +114,36 @@ def test_a_rig_fitted_on_a_real_healthy_record_simulates_its_level(name, fs, rpm
     assert 1 / 1.5 < k_sim / k_real < 1.5
     _, p = welch_psd(sim, work)
     assert math.isfinite(p.sum())
+
+
+def test_records_at_two_speeds_share_the_modes_and_keep_only_the_tones_of_both(tmp_path,
+                                                                              capsys) -> None:
+    """Two records of one rig at 1200 and 1797 rpm: one fit recovers the modes; a line at the
+    sensor in both records (2950 Hz) is a tone of the rig, a line in one only (3333 Hz) is
+    not."""
+    files = []
+    for rpm, extra, seed in ((1200.0, (), 3), (1797.0, (Tone(3333.0, 0.4),), 4)):
+        realism = replace(KNOWN, tones=(Tone(2950.0, 0.4),) + extra)
+        model = make_model("6205", replace(OPERATING, rpm=rpm))
+        x = simulate(model, 4.0, FS, settle_s=0.2, seed=seed, realism=realism)[1]
+        files.append(tmp_path / f"healthy_{rpm:g}.npy")
+        np.save(files[-1], x)
+    out = tmp_path / "fitted.yaml"
+    argv = ["fit-rig", *map(str, files), "--fs", str(FS), "--bearing", "6205", "--load-n", "400",
+            "--clearance-um", "10", "--modes", "3", "-o", str(out)]
+    assert cli.main(argv + ["--rpm", "1200", "1797"]) == 0
+    capsys.readouterr()
+    rig = load_rig_file(out)
+    for truth, got in zip(KNOWN.modes, sorted(rig.realism.modes, key=lambda m: m.f_hz)):
+        assert got.f_hz == pytest.approx(truth.f_hz, rel=0.03)
+    assert [round(t.f_hz) for t in rig.realism.tones] == [2950]
+    fitted = json.loads(rig.fitted_on)
+    assert fitted["record"] == "healthy_1200.npy, healthy_1797.npy"
+    assert fitted["rpm"] == [1200.0, 1797.0]
+    assert out.read_text().startswith("# bearing-ros fit-rig: a rig fitted on 2 healthy records")
+    # one speed per file or one for all; a record that cannot be fitted is named
+    assert cli.main(argv + ["--rpm", "1200", "1797", "900"]) == 2
+    assert "one speed for all the files or one per file (2), got 3" in capsys.readouterr().err
+    np.save(files[1], np.zeros(48000))
+    assert cli.main(argv + ["--rpm", "1500"]) == 2
+    assert f"{files[1]}: " in capsys.readouterr().err

@@ -1,5 +1,5 @@
-"""Fit a rig's linear output side (:class:`~bearing_ros.physics.rig.Realism`) to one healthy
-record: :func:`fit_rig`, behind ``bearing-ros fit-rig``.
+"""Fit a rig's linear output side (:class:`~bearing_ros.physics.rig.Realism`) to one or more
+healthy records of the rig: :func:`fit_rig`, behind ``bearing-ros fit-rig``.
 
 The model of the record's one-sided power spectrum (Welch, :data:`SEGMENT_S` segments)::
 
@@ -22,6 +22,14 @@ shaft and ball-pass lines from both alike), in the log of the frequencies, the d
 the noise floor; the parameters' uncertainty is ``(J^T J)^-1 s^2`` of that fit, given as the
 standard deviation of their log (of ``|r|`` for a participation).
 
+**Several records** (:class:`Healthy`, e.g. one per speed) share the modes and the noise floor,
+each with its own source spectrum at its own speed: their residuals are fitted together, so a
+resonance (fixed in frequency) is told from the bearing's lines and bands (which move with the
+speed) better than one record can. Each record's own narrow lines are left out of its residual;
+the rig keeps as tones only the lines found in every record at the same frequency (within
+:data:`TONE_MATCH_BINS` bins; amplitude their RMS over the records): a line that moves with the
+speed is the machine's, not a tone.
+
 What a healthy record cannot fix (measured in the research for issue 21, and written into the
 rig file's ``not_identified``): the race surface's amplitude and the participations apart (only
 their product: a fault's impact level is not predicted), the sensor's gain (1: the record's own
@@ -38,7 +46,7 @@ import json
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 from scipy import ndimage, optimize, signal
@@ -61,6 +69,8 @@ TONE_MEDIAN_BINS = 31
 TONE_MAX_BINS = 4
 """A tone is at most this many bins above the threshold (a resonance is wider)."""
 TONE_SIDE_BINS = 2
+TONE_MATCH_BINS = 2
+"""Several records: a tone of one is the same line in another within this many bins."""
 FIT_MEDIAN_BINS = 9
 FLOOR_MARGIN = 3.0
 """Starting modes are sought where the record stands this factor above its floor."""
@@ -90,6 +100,16 @@ class FittedMode:
 
 
 @dataclass(frozen=True)
+class Healthy:
+    """A healthy record of the rig: ``x`` (m/s^2, one axis) at ``fs_hz`` (Hz), and the bearing
+    ``model`` at the record's speed, load and clearance."""
+
+    x: np.ndarray
+    fs_hz: float
+    model: Model
+
+
+@dataclass(frozen=True)
 class RigFit:
     """The result of :func:`fit_rig`.
 
@@ -97,9 +117,10 @@ class RigFit:
         rig: the rig file's content (the prior surface, the modes, tones and sensor noise).
         modes: the modes with their uncertainty.
         noise_sd_log: standard deviation of the log of the noise floor.
-        fit_rms_db: RMS of the fit's residual, dB.
-        freqs, record_psd, model_psd: the spectra of the fit (Hz; the record's m^2/s^4/Hz).
-        work_fs_hz: the rate the record was fitted at.
+        fit_rms_db: RMS of the fit's residual over every record, dB.
+        freqs, record_psd, model_psd: the spectra of the fit (Hz; per record, rows in the
+            records' order, m^2/s^4/Hz).
+        work_fs_hz: the rate the records were fitted at.
     """
 
     rig: Rig
@@ -209,48 +230,77 @@ def value_step(x: np.ndarray) -> float:
     return float(np.min(np.diff(values)))
 
 
-def fit_rig(x: np.ndarray, fs_hz: float, model: Model, *,
-            band: tuple[float, float] | None = None, n_modes: int = N_MODES,
-            fitted_on: dict[str, Any] | None = None) -> RigFit:
-    """Fit modes, sensor noise and tones to the healthy record ``x`` (m/s^2, one axis) at
-    ``fs_hz`` of the bearing ``model`` (the record's speed, load and clearance).
+def fit_rig(records: Sequence[Healthy], *, band: tuple[float, float] | None = None,
+            n_modes: int = N_MODES, fitted_on: dict[str, Any] | None = None) -> RigFit:
+    """Fit modes, sensor noise and tones to the healthy ``records`` of one rig (the module
+    docstring; one record, or several sharing the modes).
 
-    ``band``: the fit's band, Hz (default 100 Hz to the lower of 5 kHz and 0.42 of the rate).
-    The record is resampled to :func:`working_rate` first. ``fitted_on``: what to write as the
-    rig's provenance besides the band and the rates.
+    ``band``: the fit's band, Hz (default 100 Hz to the lower of 5 kHz and 0.42 of the lowest
+    rate). Every record is resampled to the :func:`working_rate` of the first one. ``fitted_on``:
+    what to write as the rig's provenance besides the band and the rates.
 
     Raises:
-        ValueError: one line, for a record :func:`refusal` refuses or a bad band.
+        ValueError: one line, for no record, a record :func:`refusal` refuses (naming its
+            place in the list when there are several) or a bad band.
     """
-    why = refusal(x, fs_hz)
-    if why is not None:
-        raise ValueError(why)
+    if not records:
+        raise ValueError("no healthy record to fit")
+    for i, r in enumerate(records):
+        why = refusal(r.x, r.fs_hz)
+        if why is not None:
+            raise ValueError(why if len(records) == 1 else f"record {i + 1} of the list: {why}")
+    fs_low = min(r.fs_hz for r in records)
     low, high = band if band is not None else (100.0, min(DEFAULT_TOP_HZ,
-                                                          BAND_TOP_FRACTION * fs_hz))
-    if not 0 < low < high <= BAND_TOP_FRACTION * fs_hz:
+                                                          BAND_TOP_FRACTION * fs_low))
+    if not 0 < low < high <= BAND_TOP_FRACTION * fs_low:
         raise ValueError(f"band must satisfy 0 < low < high <= {BAND_TOP_FRACTION:g} x the "
-                         f"rate ({BAND_TOP_FRACTION * fs_hz:g} Hz)")
+                         f"rate ({BAND_TOP_FRACTION * fs_low:g} Hz)")
     if not 1 <= n_modes <= 32:
         raise ValueError("the number of modes must lie in [1, 32]")
-    work = working_rate(fs_hz, high)
-    x = resample(x, fs_hz, work)
-    f, p = welch_psd(x, work)
-    _, s_force = source_spectrum(model, work)
-    tones = find_tones(f, p, s_force, (low, high))
-    fitted = _fit_path(f, p, s_force, (low, high), n_modes, tones, work)
+    work = working_rate(records[0].fs_hz, high)
+    spectra, found = [], []
+    for r in records:
+        f, p = welch_psd(resample(r.x, r.fs_hz, work), work)
+        _, s_force = source_spectrum(r.model, work)
+        spectra.append((p, s_force))
+        found.append(find_tones(f, p, s_force, (low, high)))
+    tones = found[0] if len(records) == 1 else common_tones(found, f[1] - f[0])
+    fitted = _fit_path(f, spectra, (low, high), n_modes, found, work)
     modes, noise, sd_noise, rms_db, model_psd = fitted
-    lsb = value_step(x) if work == fs_hz else 0.0
+    steps = {value_step(r.x) if r.fs_hz == work else 0.0 for r in records}
+    lsb = steps.pop() if len(steps) == 1 else 0.0
     tones_kept = sorted(tones, key=lambda t: -t[1])[:64]
     realism = Realism(surface=PRIOR_SURFACE, modes=tuple(m.mode for m in modes),
                       tones=tuple(Tone(round(t[0], 3), t[1]) for t in sorted(tones_kept)),
                       daq=Daq(noise_m_s2_per_rthz=math.sqrt(noise), lsb_m_s2=lsb))
-    provenance = {**(fitted_on or {}), "fs_hz": fs_hz, "work_fs_hz": work,
-                  "band_hz": [low, high], "fit_rms_db": round(rms_db, 3),
+    rates = sorted({r.fs_hz for r in records})
+    provenance = {**(fitted_on or {}), "fs_hz": rates[0] if len(rates) == 1 else rates,
+                  "work_fs_hz": work, "band_hz": [low, high], "fit_rms_db": round(rms_db, 3),
                   "fitted": "modes (f, zeta, participation times the prior surface), sensor "
                             "noise floor, tones" + (", quantisation step" if lsb else "")}
     rig = Rig(realism=realism, fitted_on=json.dumps(provenance, sort_keys=True),
               not_identified=not_identified(modes, sd_noise, len(tones), len(tones_kept)))
-    return RigFit(rig, modes, sd_noise, rms_db, f, p, model_psd, work)
+    return RigFit(rig, modes, sd_noise, rms_db, f, np.array([p for p, _ in spectra]),
+                  model_psd, work)
+
+
+def common_tones(found: Sequence[list[tuple[float, float, int, int]]], df_hz: float
+                 ) -> list[tuple[float, float, int, int]]:
+    """The tones of the first record found in every other one within :data:`TONE_MATCH_BINS`
+    bins of ``df_hz`` (Hz): each at the records' mean frequency with their RMS amplitude, and
+    the first record's bins."""
+    out = []
+    for f0, a0, lo, hi in found[0]:
+        matches = [(f0, a0)]
+        for others in found[1:]:
+            near = [(f, a) for f, a, _, _ in others if abs(f - f0) <= TONE_MATCH_BINS * df_hz]
+            if not near:
+                break
+            matches.append(min(near, key=lambda t: abs(t[0] - f0)))
+        else:
+            out.append((float(np.mean([m[0] for m in matches])),
+                        math.sqrt(float(np.mean([m[1] ** 2 for m in matches]))), lo, hi))
+    return out
 
 
 def not_identified(modes: tuple[FittedMode, ...], sd_noise: float, found: int,
@@ -279,21 +329,28 @@ def not_identified(modes: tuple[FittedMode, ...], sd_noise: float, found: int,
     return tuple(lines)
 
 
-def _fit_path(f: np.ndarray, p: np.ndarray, s_force: np.ndarray,
+def _fit_path(f: np.ndarray, spectra: Sequence[tuple[np.ndarray, np.ndarray]],
               band: tuple[float, float], n_modes: int,
-              tones: list[tuple[float, float, int, int]], fs_hz: float
+              tones: Sequence[list[tuple[float, float, int, int]]], fs_hz: float
               ) -> tuple[tuple[FittedMode, ...], float, float, float, np.ndarray]:
-    """The least squares of the module docstring: (modes, noise floor, sd of its log, RMS
-    residual in dB, the model's PSD)."""
+    """The least squares of the module docstring over every record's (record PSD, source PSD)
+    of ``spectra``, each without its own ``tones``: (modes, noise floor, sd of its log, RMS
+    residual in dB, the model's PSD per record)."""
     sel = (f >= band[0]) & (f <= band[1])
-    mask = sel.copy()
-    for _, _, lo, hi in tones:
-        mask[lo:hi] = False
-    mask[np.arange(f.size) % 3 != 0] = False
-    background = ndimage.median_filter(p, size=FIT_MEDIAN_BINS, mode="nearest")
-    target = np.log10(np.maximum(background, 1e-300))
-    sb = ndimage.median_filter(s_force, size=FIT_MEDIAN_BINS, mode="nearest")
-    ratio = ndimage.uniform_filter1d(background / np.maximum(sb, 1e-300), 9)
+    masks, targets, sources, backgrounds = [], [], [], []
+    for (p, s_force), own in zip(spectra, tones):
+        mask = sel.copy()
+        for _, _, lo, hi in own:
+            mask[lo:hi] = False
+        mask[np.arange(f.size) % 3 != 0] = False
+        background = ndimage.median_filter(p, size=FIT_MEDIAN_BINS, mode="nearest")
+        masks.append(mask)
+        backgrounds.append(background)
+        targets.append(np.log10(np.maximum(background, 1e-300)))
+        sources.append(ndimage.median_filter(s_force, size=FIT_MEDIAN_BINS, mode="nearest"))
+    background = np.mean(backgrounds, axis=0)
+    ratio = ndimage.uniform_filter1d(np.mean([b / np.maximum(sb, 1e-300) for b, sb in
+                                              zip(backgrounds, sources)], axis=0), 9)
     # starting modes: the largest local maxima of |H|^2 ~ P / S_F in the band where the
     # record stands above its floor (its lowest decile there), spread evenly over the rest of
     # the band when there are fewer
@@ -321,10 +378,13 @@ def _fit_path(f: np.ndarray, p: np.ndarray, s_force: np.ndarray,
                 for i in range(k)]
 
     def psd_of(v: np.ndarray) -> np.ndarray:
-        return np.abs(accelerance(f, modes_of(v), fs_hz)) ** 2 * sb + math.exp(v[-1])
+        h2 = np.abs(accelerance(f, modes_of(v), fs_hz)) ** 2
+        return np.array([h2 * sb + math.exp(v[-1]) for sb in sources])
 
     def residual(v: np.ndarray) -> np.ndarray:
-        return (np.log10(psd_of(v)[mask]) - target[mask]) * 10.0
+        psd = psd_of(v)
+        return np.concatenate([(np.log10(q[m]) - t[m]) * 10.0
+                               for q, m, t in zip(psd, masks, targets)])
 
     sol = optimize.least_squares(residual, np.clip(x0, lo + 1e-6, hi - 1e-6), bounds=(lo, hi),
                                  x_scale="jac", max_nfev=MAX_NFEV)

@@ -1,8 +1,9 @@
-"""``bearing-ros fit-rig HEALTHY -o RIG.yaml``: a rig file fitted on one healthy record of the
-rig (:mod:`bearing_ros.analysis.rigfit`): the modes between the bearing and the sensor, the
-sensor's noise floor, the record's tones and its quantisation step; what one healthy record
-cannot fix is written into the file's ``not_identified`` and printed. The file is what
-``simulate --structure-file`` and the simulator node's ``structure_file`` take."""
+"""``bearing-ros fit-rig HEALTHY... -o RIG.yaml``: a rig file fitted on one or more healthy
+records of the rig (:mod:`bearing_ros.analysis.rigfit`; several share the modes, e.g. one per
+speed): the modes between the bearing and the sensor, the sensor's noise floor, the records'
+tones and their quantisation step; what healthy records cannot fix is written into the file's
+``not_identified`` and printed. The file is what ``simulate --structure-file`` and the simulator
+node's ``structure_file`` take."""
 
 from __future__ import annotations
 
@@ -12,17 +13,26 @@ from pathlib import Path
 
 from ..io.records import SUFFIXES, UNITS
 from ..io.stream import CHANNELS
+from ..limits import LIMITS
 from .common import (add_bearing_arguments, add_limited_argument, add_operating_arguments,
-                     bearing_from_args, operating_from_args)
+                     bearing_from_args, limited)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("fit-rig", help="fit a rig file (modes, noise, tones) to a healthy record")
-    p.add_argument("file", type=Path, help="healthy record: " + ", ".join(SUFFIXES))
+    from ..physics.model import Operating  # the defaults (as add_operating_arguments reads them)
+
+    p = sub.add_parser("fit-rig", help="fit a rig file (modes, noise, tones) to healthy "
+                                        "records of a rig")
+    p.add_argument("files", nargs="+", type=Path, metavar="file",
+                   help="healthy record of the rig: " + ", ".join(SUFFIXES) + "; several (e.g. "
+                        "one per speed) share the modes and the noise floor")
     add_limited_argument(p, "record_fs_hz", option="--fs", help_text="sample rate; required "
                          "for .npy, .wav and a .csv without a time column or metadata")
     add_bearing_arguments(p)
-    add_operating_arguments(p, "rpm", "load_n", "clearance_um")
+    p.add_argument("--rpm", type=limited(LIMITS["rpm"]), nargs="+", default=[Operating.rpm],
+                   metavar="RPM", help=f"shaft speed of the records: one for all, or one per "
+                   f"file; {LIMITS['rpm'].interval()} (default {Operating.rpm:g})")
+    add_operating_arguments(p, "load_n", "clearance_um")
     p.add_argument("--channel", choices=CHANNELS, default="y",
                    help="axis of a two-axis record (default y, the load direction)")
     p.add_argument("--units", choices=tuple(UNITS), default=None,
@@ -41,28 +51,42 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from ..analysis.rigfit import N_MODES, fit_rig
+    from ..analysis.rigfit import N_MODES, Healthy, fit_rig, refusal
     from ..io.records import read_record, select_channel, to_si
-    from ..physics.model import make_model
+    from ..physics.model import Operating, make_model
 
     if args.output.suffix.lower() not in (".yaml", ".yml"):
         raise ValueError(f"output must end in .yaml or .yml, got {args.output.name!r}")
-    record = read_record(args.file)
-    fs = args.fs or record.fs_hz
-    if fs is None:
-        raise ValueError(f"{args.file}: no sample rate; pass --fs")
-    x = to_si(select_channel(record, args.channel, args.file), args.units or record.units, 1.0,
-              args.file)
-    operating = operating_from_args(args)
-    model = make_model(bearing_from_args(args), operating)
-    fitted_on = {"record": args.file.name, "channel": args.channel, "rpm": operating.rpm,
-                 "load_n": operating.load_n, "clearance_um": operating.clearance_um,
-                 "bearing": model.bearing.name}
-    fit = fit_rig(x, float(fs), model, band=None if args.band is None else tuple(args.band),
+    if len(args.rpm) not in (1, len(args.files)):
+        raise ValueError(f"--rpm: give one speed for all the files or one per file ("
+                         f"{len(args.files)}), got {len(args.rpm)}")
+    if len({f.name for f in args.files}) < len(args.files):
+        raise ValueError("a record is given twice")
+    rpms = args.rpm * len(args.files) if len(args.rpm) == 1 else args.rpm
+    bearing = bearing_from_args(args)
+    records = []
+    for path, rpm in zip(args.files, rpms):
+        record = read_record(path)
+        fs = args.fs or record.fs_hz
+        if fs is None:
+            raise ValueError(f"{path}: no sample rate; pass --fs")
+        x = to_si(select_channel(record, args.channel, path), args.units or record.units, 1.0,
+                  path)
+        why = refusal(x, float(fs))
+        if why is not None:
+            raise ValueError(f"{path}: {why}")
+        operating = Operating(rpm=rpm, load_n=args.load_n, clearance_um=args.clearance_um)
+        records.append(Healthy(x, float(fs), make_model(bearing, operating)))
+    one = len(records) == 1
+    fitted_on = {"record": ", ".join(f.name for f in args.files), "channel": args.channel,
+                 "rpm": rpms[0] if one else rpms, "load_n": operating.load_n,
+                 "clearance_um": operating.clearance_um, "bearing": bearing.name}
+    fit = fit_rig(records, band=None if args.band is None else tuple(args.band),
                   n_modes=args.modes or N_MODES, fitted_on=fitted_on)
     text = yaml.safe_dump(fit.rig.as_dict(), sort_keys=False)
-    args.output.write_text("# bearing-ros fit-rig: a rig fitted on one healthy record; "
-                           "read not_identified\n" + text)
+    fitted = "one healthy record" if one else f"{len(records)} healthy records"
+    args.output.write_text(f"# bearing-ros fit-rig: a rig fitted on {fitted}; read "
+                           "not_identified\n" + text)
     summary = {
         "output": str(args.output), "work_fs_hz": fit.work_fs_hz, "fit_rms_db": fit.fit_rms_db,
         "modes": [{"f_hz": m.mode.f_hz, "zeta": m.mode.zeta,
