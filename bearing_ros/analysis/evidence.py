@@ -20,6 +20,7 @@ sidebands) over the bands where its comb stands out by itself.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -27,7 +28,7 @@ import numpy as np
 
 from ..physics.bearing import FaultFrequencies
 from .diagnostics_config import DiagnosticsConfig
-from .lines import (KIN, ODD_LINE_TAIL, Comb, Family, LineField, families, forest, mains_mask,
+from .lines import (KIN, ODD_LINE_TAIL, Comb, LineField, families, forest, mains_bins,
                     normalised)
 from .speed import Shaft
 
@@ -88,6 +89,22 @@ def normalised_powers(powers: np.ndarray, df: float, nom: FaultFrequencies) -> n
     return normalised(powers, max(15, int(BACKGROUND_ORDERS * nom.fr_hz / df)))
 
 
+@functools.lru_cache(maxsize=1024)
+def own_bins(nom: FaultFrequencies, name: str, speed: float, f_hi: float, fr_hz: float | None,
+             n_bins: int, df: float) -> np.ndarray:
+    """The bins (of ``n_bins``, ``df`` Hz) of family ``name``'s line forest and its kin's at
+    speed factor ``speed`` below ``f_hi``, with the shaft harmonics of ``fr_hz`` (None: those
+    of the speed factor); read-only (a stream's windows meet the same speeds again)."""
+    fams = families(nom)
+    frs = nom.fr_hz * speed if fr_hz is None else fr_hz
+    pos = [forest(fams[name], speed, f_hi, frs)] + [forest(fams[n], speed, f_hi, frs)
+                                                     for n in KIN.get(name, ())]
+    m = np.zeros(n_bins, dtype=bool)
+    m[np.clip(np.rint(np.concatenate(pos) / df).astype(int), 0, n_bins - 1)] = True
+    m.flags.writeable = False
+    return m
+
+
 def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: FaultFrequencies,
                       shaft: Shaft, config: DiagnosticsConfig,
                       anchor: tuple[float, float] | None = None,
@@ -108,10 +125,11 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
         hi = 1 + config.speed_search + config.family_slip
     nb, n_bins = powers.shape
     freqs = np.arange(n_bins) * df
-    base_mask = mains_mask(freqs, config.mains_hz, config.mains_tolerance, df)
+    base_mask = mains_bins(n_bins, df, tuple(config.mains_hz), config.mains_tolerance)
     if shaft.found:  # known to half a bin at its top harmonic: k fr to k / H of that
         k = np.rint(freqs / fr)
-        base_mask |= (k >= 1) & (np.abs(freqs - k * fr) <= 1.5 * df + k * 0.5 * df / 8)
+        base_mask = base_mask | ((k >= 1)
+                                 & (np.abs(freqs - k * fr) <= 1.5 * df + k * 0.5 * df / 8))
     if qs is None:
         qs = normalised_powers(powers, df, nom)
     f_hi = max(REFERENCE_HZ, 1.05 * max(f.multiples.max() * f.f0_hz for f in fams.values()) * hi)
@@ -119,14 +137,6 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
     f_lo = 0.3 * nom.ftf_hz
     bonf = math.log10(nb * len(fams))
     la = math.log10(config.alpha)
-
-    def own_bins(fam: Family, speed: float) -> np.ndarray:
-        m = np.zeros(n_bins, dtype=bool)
-        frs = fr if shaft.found else nom.fr_hz * speed
-        pos = [forest(fam, speed, f_hi, frs)] + [forest(fams[n], speed, f_hi, frs)
-                                                  for n in KIN.get(fam.name, ())]
-        m[np.clip(np.rint(np.concatenate(pos) / df).astype(int), 0, n_bins - 1)] = True
-        return m
 
     def search(name: str, exclude: np.ndarray) -> FamilyEvidence:
         fam = fams[name]
@@ -138,7 +148,8 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
         combs = field.comb(name, mult, fam.f0_hz, lo, hi, exclude, ODD_LINE_TAIL, fam.h)
         found = [c.x > 0 for c in combs]
         if any(found):  # again at its speed, without its own forest in the population
-            own = np.array([own_bins(fam, c.speed) | exclude for c in combs])
+            own = np.array([own_bins(nom, name, c.speed, f_hi, fr if shaft.found else None,
+                                      n_bins, df) | exclude for c in combs])
             again = field.without(own).comb(name, mult, fam.f0_hz,
                                             np.array([c.speed for c in combs]), None, exclude,
                                             ODD_LINE_TAIL, fam.h)

@@ -74,9 +74,16 @@ def chi2_log10_tail(x: float, dof: int) -> float:
     half = 0.5 * max(x, 0.0)
     if half == 0.0:
         return 0.0
-    terms = [k * math.log(half) - math.lgamma(k + 1) for k in range(dof // 2)]
+    log_half = math.log(half)
+    terms = [k * log_half - g for k, g in enumerate(_log_factorials(dof // 2))]
     top = max(terms)
     return (-half + top + math.log(sum(math.exp(t - top) for t in terms))) / math.log(10.0)
+
+
+@functools.lru_cache(maxsize=64)
+def _log_factorials(n: int) -> tuple[float, ...]:
+    """``ln k!`` for ``k < n``."""
+    return tuple(math.lgamma(k + 1) for k in range(n))
 
 
 @functools.lru_cache(maxsize=256)
@@ -201,49 +208,30 @@ class LineField:
         bins never a line; ``odd_tail`` > 0: a speed counts only where the lines whose harmonic
         ``index`` (default: the rounded multiples) a comb at 2x / 3x the spacing lacks reach
         that tail by themselves; ``forbid``: speed ranges another explanation owns."""
-        df, rows = self.df, self.q.shape[0]
-        top = float(multiples.max()) * f0_hz
-        per_row = np.ndim(speed_lo) > 0
-        if per_row:  # one speed per row
+        df = self.df
+        if np.ndim(speed_lo) > 0:  # one speed per row: a slot each
             speeds = np.asarray(speed_lo, dtype=float)[:, None]
             trials = 1.0
-        else:
-            step = df / (2.0 * top)
-            speeds = (np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo
-                      else np.array([speed_lo]))[None, :]
-            trials = max(1.0, (speed_hi - speed_lo) * top / df)
-        first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
-                        1, self.q.shape[1] - 2)
-        if per_row:  # a slot each
+            first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
+                            1, self.q.shape[1] - 2)
             *slots, e = self._slots(first, exclude)
             cols = group = np.arange(speeds.shape[1])
-        else:  # one grid for every row: each set of first bins once (neighbouring speeds often
-            # share theirs), the slot of each bin they meet once
-            grid = first[0]
-            new = np.r_[True, (grid[1:] != grid[:-1]).any(axis=1)]
-            group = np.cumsum(new) - 1
-            grid = grid[new]
-            start = int(grid.min())
-            met = np.zeros(int(grid.max()) + 1 - start, dtype=bool)
-            met[grid - start] = True
-            *slots, e = self._slots(np.flatnonzero(met) + start, exclude)
-            cols = np.cumsum(met)[grid - start] - 1
+        else:  # one grid for every row (the window's geometry: kept across windows)
+            grid, trials, bins, cols, group = speed_grid(
+                float(speed_lo), float(speed_hi), tuple(multiples.tolist()), float(f0_hz), df,
+                self.q.shape[1])
+            *slots, e = self._slots(bins, exclude)
             e = np.take(e, cols, axis=1)
-            speeds = np.broadcast_to(speeds, (rows, speeds.shape[1]))
+            speeds = grid[None, :]  # (the same in every row)
         if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
             top2 = np.sort(e, axis=2)[:, :, -2:]
             x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
         else:
             x = np.zeros(e.shape[:2])
         if odd_tail > 0:
-            h = np.rint(multiples) if index is None else index
-            whole = np.isclose(multiples, np.rint(multiples)) if index is None \
-                else np.ones(h.size, dtype=bool)
-            for k in (2, 3):
-                off = (h % k != 0) & whole
-                if off.any() and (h >= k).any():
-                    limit = chi2_quantile(odd_tail, 2 * int(off.sum()))
-                    x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
+            for off, limit in odd_lines(tuple(multiples.tolist()), odd_tail,
+                                        None if index is None else tuple(index.tolist())):
+                x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
         x = x[:, group]
         for a, b in forbid:
             x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
@@ -251,9 +239,68 @@ class LineField:
         out = []
         for b, i in enumerate(best):
             qbest, bins, u = (a[b, cols[group[i]]] for a in slots)
-            out.append(Comb(family, float(speeds[b, i]), bins * df, qbest, u, float(x[b, i]),
+            out.append(Comb(family, float(speeds[b % speeds.shape[0], i]),  # (1 row: the grid)
+                            bins * df, qbest, u, float(x[b, i]),
                             chi2_log10_tail(float(x[b, i]), 2 * multiples.size), trials, b))
         return out
+
+
+GRID_CACHE = 512
+"""Speed grids (:func:`speed_grid`) and odd-line sets (:func:`odd_lines`) kept: they depend on
+the window's geometry and the speed range only, which a stream repeats window after window."""
+
+
+def _read_only(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.flags.writeable = False
+
+
+@functools.lru_cache(maxsize=GRID_CACHE)
+def speed_grid(speed_lo: float, speed_hi: float, multiples: tuple[float, ...], f0_hz: float,
+               df: float, n_bins: int
+               ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
+    """The speed factors :meth:`LineField.comb` tries over ``speed_lo .. speed_hi`` (steps of
+    half a bin ``df`` at the top line of ``multiples * f0_hz``), the independent speeds among
+    them, the first bins of the slots they meet (each once: neighbouring speeds often share
+    theirs; ``n_bins`` bins), per distinct set of first bins the columns of its slots among
+    those, and per speed its set. Read-only arrays."""
+    mult = np.array(multiples)
+    top = float(mult.max()) * f0_hz
+    step = df / (2.0 * top)
+    speeds = (np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo
+              else np.array([speed_lo]))
+    trials = max(1.0, (speed_hi - speed_lo) * top / df)
+    grid = np.clip(np.floor(speeds[:, None] * (mult * f0_hz) / df).astype(int), 1, n_bins - 2)
+    new = np.r_[True, (grid[1:] != grid[:-1]).any(axis=1)]
+    group = np.cumsum(new) - 1
+    grid = grid[new]
+    start = int(grid.min())
+    met = np.zeros(int(grid.max()) + 1 - start, dtype=bool)
+    met[grid - start] = True
+    bins = np.flatnonzero(met) + start
+    cols = np.cumsum(met)[grid - start] - 1
+    _read_only(speeds, bins, cols, group)
+    return speeds, trials, bins, cols, group
+
+
+@functools.lru_cache(maxsize=GRID_CACHE)
+def odd_lines(multiples: tuple[float, ...], odd_tail: float,
+              index: tuple[float, ...] | None) -> tuple[tuple[np.ndarray, float], ...]:
+    """For a comb at 2x and at 3x the spacing (where one could fit), the lines of
+    ``multiples`` (harmonic ``index``, default the rounded multiples; only whole multiples
+    count then) it lacks, and the Fisher statistic they must reach by themselves
+    (``odd_tail``). Read-only masks."""
+    mult = np.array(multiples)
+    h = np.rint(mult) if index is None else np.array(index)
+    whole = np.isclose(mult, np.rint(mult)) if index is None else np.ones(h.size, dtype=bool)
+    out = []
+    for k in (2, 3):
+        off = (h % k != 0) & whole
+        if off.any() and (h >= k).any():
+            _read_only(off)
+            out.append((off, chi2_quantile(odd_tail, 2 * int(off.sum()))))
+    return tuple(out)
+
 
 
 # --- the fault families -------------------------------------------------------------------------
@@ -395,6 +442,16 @@ def mains_mask(freqs_hz: np.ndarray, mains_hz: Sequence[float], tolerance: float
         harmonic = k * base
         mask |= np.abs(freqs_hz - harmonic) <= np.maximum(tolerance * harmonic,
                                                           0.5 * resolution_hz)
+    return mask
+
+
+@functools.lru_cache(maxsize=64)
+def mains_bins(n_bins: int, df: float, mains_hz: tuple[float, ...], tolerance: float
+               ) -> np.ndarray:
+    """:func:`mains_mask` of the bins ``0, df, ..., (n_bins - 1) df`` (read-only: a stream's
+    windows share it)."""
+    mask = mains_mask(np.arange(n_bins) * df, mains_hz, tolerance, df)
+    _read_only(mask)
     return mask
 
 

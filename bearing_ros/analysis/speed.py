@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .diagnostics_config import DiagnosticsConfig
-from .lines import LineField, mains_mask, normalised
+from .lines import LineField, mains_bins, normalised
 
 SHAFT_HARMONICS = 8
 """Shaft harmonics in the shaft comb (design; the comb is rejected without its odd lines)."""
@@ -69,7 +69,7 @@ def find_shaft(raw_power: np.ndarray, df: float, rpm: float, config: Diagnostics
     top_hz = (SHAFT_HARMONICS + 1) * fr * (1 + config.speed_search)
     n = min(raw_power.size, int(max(4.2 * top_hz, RAW_REFERENCE_HZ) / df) + 2)
     q = normalised(raw_power[:n], max(15, int(0.25 * fr / df)))
-    masked = mains_mask(np.arange(n) * df, config.mains_hz, config.mains_tolerance, df)
+    masked = mains_bins(n, df, tuple(config.mains_hz), config.mains_tolerance)
     near = LineField(q, df, 0.5 * fr, max(top_hz, RAW_REFERENCE_HZ), masked)
     c = near.comb("shaft", mult, fr, 1 - config.speed_search, 1 + config.speed_search,
                   odd_tail=0.01)[0]
