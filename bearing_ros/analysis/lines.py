@@ -56,6 +56,9 @@ convention)."""
 SLOT_BINS = 2
 """Bins of a comb slot: a line at a fractional bin leaks into the two bins bracketing it."""
 
+_NO_ROWS = np.zeros((0, 0), dtype=bool)
+"""No bins left out of a line population."""
+
 # --- statistics ---------------------------------------------------------------------------------
 
 
@@ -70,20 +73,18 @@ def normalised(power: np.ndarray, half_width: int) -> np.ndarray:
 
 def chi2_log10_tail(x: float, dof: int) -> float:
     """log10 of the upper tail of the chi-square law with an even ``dof`` at ``x``: exactly
-    ``exp(-x/2) sum_{k < dof/2} (x/2)^k / k!``, without underflow."""
-    half = 0.5 * max(x, 0.0)
-    if half == 0.0:
-        return 0.0
-    log_half = math.log(half)
-    terms = [k * log_half - g for k, g in enumerate(_log_factorials(dof // 2))]
-    top = max(terms)
-    return (-half + top + math.log(sum(math.exp(t - top) for t in terms))) / math.log(10.0)
+    ``exp(-x/2) sum_{k < dof/2} (x/2)^k / k!``, without underflow
+    (:func:`~bearing_ros.analysis.comb_grid.chi2_tail`)."""
+    from .comb_grid import chi2_tail  # (numba: loaded on the first comb)
+    return chi2_tail(float(x), _log_factorials(int(dof) // 2))
 
 
 @functools.lru_cache(maxsize=64)
-def _log_factorials(n: int) -> tuple[float, ...]:
-    """``ln k!`` for ``k < n``."""
-    return tuple(math.lgamma(k + 1) for k in range(n))
+def _log_factorials(n: int) -> np.ndarray:
+    """``ln k!`` for ``k < n``, read-only."""
+    out = np.array([math.lgamma(k + 1) for k in range(n)], dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=256)
@@ -137,27 +138,14 @@ class LineField:
     def _population(self, out: np.ndarray | None) -> None:
         """Per row the local maxima of the bins in range not in ``out`` (rows x bins; a line
         leaks into its neighbour bins: it is one line), ascending at the end of the row of
-        ``sorted`` (-inf before them); ``n`` the bins in range."""
-        lo, hi = self.lo, self.hi
-        seg = self.q[:, lo - 1:hi + 1]
-        vals = seg[:, 1:-1]
-        keep = (vals >= seg[:, :-2]) & (vals >= seg[:, 2:])
-        if out is not None:
-            keep &= ~out[:, lo:hi]
-        rows, width = vals.shape
-        self.sorted = np.sort(np.where(keep, vals, -np.inf), axis=1)
-        size = keep.sum(axis=1)
-        self.n = np.full(rows, max(1, hi - lo)) if out is None else \
-            np.maximum(1, hi - lo - out[:, lo:hi].sum(axis=1))
-        k = np.minimum(np.maximum(5, np.rint(POT_SHARE * size).astype(int)),
-                       np.maximum(1, size - 1))
-        r = np.arange(rows)
-        self.q_t = np.where(size > k, self.sorted[r, np.maximum(width - k - 1, 0)], 0.0)
-        self.s_t = k / self.n
-        # the median excess of the top k: the mean of its middle two (one, twice, for an odd k)
-        mid = (self.sorted[r, width - k + (k - 1) // 2] - self.q_t) \
-            + (self.sorted[r, width - k + k // 2] - self.q_t)
-        self.beta = np.where(size > 0, np.maximum(1.0, mid / 2 / LN2), 1.0)
+        ``sorted`` (-inf before them); ``n`` the bins in range; the tail's threshold ``q_t``,
+        share ``s_t`` and scale ``beta`` (:func:`~bearing_ros.analysis.comb_grid.tail_model`).
+        """
+        from .comb_grid import line_maxima, tail_model  # (numba: loaded on the first field)
+        vals, size, self.n = line_maxima(self.q, self.lo, self.hi,
+                                         _NO_ROWS if out is None else out)
+        self.sorted = np.sort(vals, axis=1)
+        self.q_t, self.s_t, self.beta = tail_model(self.sorted, size, self.n, POT_SHARE, LN2)
 
     def without(self, bins: np.ndarray) -> "LineField":
         """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
@@ -208,99 +196,45 @@ class LineField:
         bins never a line; ``odd_tail`` > 0: a speed counts only where the lines whose harmonic
         ``index`` (default: the rounded multiples) a comb at 2x / 3x the spacing lacks reach
         that tail by themselves; ``forbid``: speed ranges another explanation owns."""
+        from .comb_grid import grid_comb, odd_lines, speed_grid  # (numba: on the first comb)
         df = self.df
+        odd = odd_lines(tuple(multiples.tolist()), odd_tail,
+                        None if index is None else tuple(index.tolist()))
         if np.ndim(speed_lo) > 0:  # one speed per row: a slot each
             speeds = np.asarray(speed_lo, dtype=float)[:, None]
             trials = 1.0
             first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
                             1, self.q.shape[1] - 2)
             *slots, e = self._slots(first, exclude)
-            cols = group = np.arange(speeds.shape[1])
+            if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
+                top2 = np.sort(e, axis=2)[:, :, -2:]
+                x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
+            else:
+                x = np.zeros(e.shape[:2])
+            for off, limit in zip(*odd):
+                x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
+            for a, b in forbid:
+                x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
+            picks = [(float(speeds[b, 0]), *(a[b, 0] for a in slots), float(x[b, 0]))
+                     for b in range(speeds.shape[0])]
         else:  # one grid for every row (the window's geometry: kept across windows)
             grid, trials, bins, cols, group = speed_grid(
                 float(speed_lo), float(speed_hi), tuple(multiples.tolist()), float(f0_hz), df,
                 self.q.shape[1])
-            *slots, e = self._slots(bins, exclude)
-            e = np.take(e, cols, axis=1)
-            speeds = grid[None, :]  # (the same in every row)
-        if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
-            top2 = np.sort(e, axis=2)[:, :, -2:]
-            x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
-        else:
-            x = np.zeros(e.shape[:2])
-        if odd_tail > 0:
-            for off, limit in odd_lines(tuple(multiples.tolist()), odd_tail,
-                                        None if index is None else tuple(index.tolist())):
-                x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
-        x = x[:, group]
-        for a, b in forbid:
-            x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
-        best = np.argmax(x, axis=1)
-        out = []
-        for b, i in enumerate(best):
-            qbest, bins, u = (a[b, cols[group[i]]] for a in slots)
-            out.append(Comb(family, float(speeds[b % speeds.shape[0], i]),  # (1 row: the grid)
-                            bins * df, qbest, u, float(x[b, i]),
-                            chi2_log10_tail(float(x[b, i]), 2 * multiples.size), trials, b))
-        return out
-
-
-GRID_CACHE = 512
-"""Speed grids (:func:`speed_grid`) and odd-line sets (:func:`odd_lines`) kept: they depend on
-the window's geometry and the speed range only, which a stream repeats window after window."""
-
-
-def _read_only(*arrays: np.ndarray) -> None:
-    for a in arrays:
-        a.flags.writeable = False
-
-
-@functools.lru_cache(maxsize=GRID_CACHE)
-def speed_grid(speed_lo: float, speed_hi: float, multiples: tuple[float, ...], f0_hz: float,
-               df: float, n_bins: int
-               ) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
-    """The speed factors :meth:`LineField.comb` tries over ``speed_lo .. speed_hi`` (steps of
-    half a bin ``df`` at the top line of ``multiples * f0_hz``), the independent speeds among
-    them, the first bins of the slots they meet (each once: neighbouring speeds often share
-    theirs; ``n_bins`` bins), per distinct set of first bins the columns of its slots among
-    those, and per speed its set. Read-only arrays."""
-    mult = np.array(multiples)
-    top = float(mult.max()) * f0_hz
-    step = df / (2.0 * top)
-    speeds = (np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo
-              else np.array([speed_lo]))
-    trials = max(1.0, (speed_hi - speed_lo) * top / df)
-    grid = np.clip(np.floor(speeds[:, None] * (mult * f0_hz) / df).astype(int), 1, n_bins - 2)
-    new = np.r_[True, (grid[1:] != grid[:-1]).any(axis=1)]
-    group = np.cumsum(new) - 1
-    grid = grid[new]
-    start = int(grid.min())
-    met = np.zeros(int(grid.max()) + 1 - start, dtype=bool)
-    met[grid - start] = True
-    bins = np.flatnonzero(met) + start
-    cols = np.cumsum(met)[grid - start] - 1
-    _read_only(speeds, bins, cols, group)
-    return speeds, trials, bins, cols, group
-
-
-@functools.lru_cache(maxsize=GRID_CACHE)
-def odd_lines(multiples: tuple[float, ...], odd_tail: float,
-              index: tuple[float, ...] | None) -> tuple[tuple[np.ndarray, float], ...]:
-    """For a comb at 2x and at 3x the spacing (where one could fit), the lines of
-    ``multiples`` (harmonic ``index``, default the rounded multiples; only whole multiples
-    count then) it lacks, and the Fisher statistic they must reach by themselves
-    (``odd_tail``). Read-only masks."""
-    mult = np.array(multiples)
-    h = np.rint(mult) if index is None else np.array(index)
-    whole = np.isclose(mult, np.rint(mult)) if index is None else np.ones(h.size, dtype=bool)
-    out = []
-    for k in (2, 3):
-        off = (h % k != 0) & whole
-        if off.any() and (h >= k).any():
-            _read_only(off)
-            out.append((off, chi2_quantile(odd_tail, 2 * int(off.sum()))))
-    return tuple(out)
-
+            if exclude is None:
+                exclude = np.zeros(self.q.shape[1], dtype=bool)
+            elif not exclude.flags.writeable:  # (one compiled variant: writeable arrays)
+                exclude = exclude.copy()
+            allowed = np.ones(grid.size, dtype=bool)
+            for a, b in forbid:
+                allowed &= ~((grid >= a) & (grid <= b))
+            *slots, best, x = grid_comb(self.q, exclude, bins, cols, group, allowed,
+                                        self.sorted, self.n, self.q_t, self.s_t, self.beta,
+                                        *odd, float(SLOT_BINS))
+            picks = [(float(grid[i]), *(a[b, cols[group[i]]] for a in slots), float(x[b]))
+                     for b, i in enumerate(best)]
+        return [Comb(family, speed, bins * df, qbest, u, x, chi2_log10_tail(x, 2 * multiples.size),
+                     trials, b) for b, (speed, qbest, bins, u, x) in enumerate(picks)]
 
 
 # --- the fault families -------------------------------------------------------------------------
@@ -451,7 +385,7 @@ def mains_bins(n_bins: int, df: float, mains_hz: tuple[float, ...], tolerance: f
     """:func:`mains_mask` of the bins ``0, df, ..., (n_bins - 1) df`` (read-only: a stream's
     windows share it)."""
     mask = mains_mask(np.arange(n_bins) * df, mains_hz, tolerance, df)
-    _read_only(mask)
+    mask.flags.writeable = False
     return mask
 
 
