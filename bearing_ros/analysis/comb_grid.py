@@ -85,14 +85,15 @@ def odd_lines(multiples: tuple[float, ...], odd_tail: float,
 
 @njit(cache=True)
 def pairwise_sum(a: np.ndarray) -> float:
-    """``a.sum()`` of a 1-D float64 array in NumPy's order (its pairwise sum below 128 terms):
-    sequential below eight terms, else eight running sums combined in pairs, then the rest."""
+    """``a.sum()`` of a 1-D float64 array in NumPy's order (its pairwise sum below 128 terms,
+    added to the reduction's start, +0): sequential below eight terms, else eight running sums
+    combined in pairs, then the rest."""
     n = a.size
     if n < 8:
         res = -0.0
         for i in range(n):
             res += a[i]
-        return res
+        return 0.0 + res
     r0, r1, r2, r3 = a[0], a[1], a[2], a[3]
     r4, r5, r6, r7 = a[4], a[5], a[6], a[7]
     i = 8
@@ -110,7 +111,7 @@ def pairwise_sum(a: np.ndarray) -> float:
     while i < n:
         res += a[i]
         i += 1
-    return res
+    return 0.0 + res
 
 
 @njit(cache=True)
