@@ -56,6 +56,9 @@ convention)."""
 SLOT_BINS = 2
 """Bins of a comb slot: a line at a fractional bin leaks into the two bins bracketing it."""
 
+_NO_ROWS = np.zeros((0, 0), dtype=bool)
+"""No bins left out of a line population."""
+
 # --- statistics ---------------------------------------------------------------------------------
 
 
@@ -70,13 +73,18 @@ def normalised(power: np.ndarray, half_width: int) -> np.ndarray:
 
 def chi2_log10_tail(x: float, dof: int) -> float:
     """log10 of the upper tail of the chi-square law with an even ``dof`` at ``x``: exactly
-    ``exp(-x/2) sum_{k < dof/2} (x/2)^k / k!``, without underflow."""
-    half = 0.5 * max(x, 0.0)
-    if half == 0.0:
-        return 0.0
-    terms = [k * math.log(half) - math.lgamma(k + 1) for k in range(dof // 2)]
-    top = max(terms)
-    return (-half + top + math.log(sum(math.exp(t - top) for t in terms))) / math.log(10.0)
+    ``exp(-x/2) sum_{k < dof/2} (x/2)^k / k!``, without underflow
+    (:func:`~bearing_ros.analysis.comb_grid.chi2_tail`)."""
+    from .comb_grid import chi2_tail  # (numba: loaded on the first comb)
+    return chi2_tail(float(x), _log_factorials(int(dof) // 2))
+
+
+@functools.lru_cache(maxsize=64)
+def _log_factorials(n: int) -> np.ndarray:
+    """``ln k!`` for ``k < n``, read-only."""
+    out = np.array([math.lgamma(k + 1) for k in range(n)], dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=256)
@@ -130,27 +138,14 @@ class LineField:
     def _population(self, out: np.ndarray | None) -> None:
         """Per row the local maxima of the bins in range not in ``out`` (rows x bins; a line
         leaks into its neighbour bins: it is one line), ascending at the end of the row of
-        ``sorted`` (-inf before them); ``n`` the bins in range."""
-        lo, hi = self.lo, self.hi
-        seg = self.q[:, lo - 1:hi + 1]
-        vals = seg[:, 1:-1]
-        keep = (vals >= seg[:, :-2]) & (vals >= seg[:, 2:])
-        if out is not None:
-            keep &= ~out[:, lo:hi]
-        rows, width = vals.shape
-        self.sorted = np.sort(np.where(keep, vals, -np.inf), axis=1)
-        size = keep.sum(axis=1)
-        self.n = np.full(rows, max(1, hi - lo)) if out is None else \
-            np.maximum(1, hi - lo - out[:, lo:hi].sum(axis=1))
-        k = np.minimum(np.maximum(5, np.rint(POT_SHARE * size).astype(int)),
-                       np.maximum(1, size - 1))
-        r = np.arange(rows)
-        self.q_t = np.where(size > k, self.sorted[r, np.maximum(width - k - 1, 0)], 0.0)
-        self.s_t = k / self.n
-        # the median excess of the top k: the mean of its middle two (one, twice, for an odd k)
-        mid = (self.sorted[r, width - k + (k - 1) // 2] - self.q_t) \
-            + (self.sorted[r, width - k + k // 2] - self.q_t)
-        self.beta = np.where(size > 0, np.maximum(1.0, mid / 2 / LN2), 1.0)
+        ``sorted`` (-inf before them); ``n`` the bins in range; the tail's threshold ``q_t``,
+        share ``s_t`` and scale ``beta`` (:func:`~bearing_ros.analysis.comb_grid.tail_model`).
+        """
+        from .comb_grid import line_maxima, tail_model  # (numba: loaded on the first field)
+        vals, size, self.n = line_maxima(self.q, self.lo, self.hi,
+                                         _NO_ROWS if out is None else out)
+        self.sorted = np.sort(vals, axis=1)
+        self.q_t, self.s_t, self.beta = tail_model(self.sorted, size, self.n, POT_SHARE, LN2)
 
     def without(self, bins: np.ndarray) -> "LineField":
         """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
@@ -201,59 +196,45 @@ class LineField:
         bins never a line; ``odd_tail`` > 0: a speed counts only where the lines whose harmonic
         ``index`` (default: the rounded multiples) a comb at 2x / 3x the spacing lacks reach
         that tail by themselves; ``forbid``: speed ranges another explanation owns."""
-        df, rows = self.df, self.q.shape[0]
-        top = float(multiples.max()) * f0_hz
-        per_row = np.ndim(speed_lo) > 0
-        if per_row:  # one speed per row
+        from .comb_grid import grid_comb, odd_lines, speed_grid  # (numba: on the first comb)
+        df = self.df
+        odd = odd_lines(tuple(multiples.tolist()), odd_tail,
+                        None if index is None else tuple(index.tolist()))
+        if np.ndim(speed_lo) > 0:  # one speed per row: a slot each
             speeds = np.asarray(speed_lo, dtype=float)[:, None]
             trials = 1.0
-        else:
-            step = df / (2.0 * top)
-            speeds = (np.arange(speed_lo, speed_hi + 0.5 * step, step) if speed_hi > speed_lo
-                      else np.array([speed_lo]))[None, :]
-            trials = max(1.0, (speed_hi - speed_lo) * top / df)
-        first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
-                        1, self.q.shape[1] - 2)
-        if per_row:  # a slot each
+            first = np.clip(np.floor(speeds[:, :, None] * (multiples * f0_hz) / df).astype(int),
+                            1, self.q.shape[1] - 2)
             *slots, e = self._slots(first, exclude)
-            cols = group = np.arange(speeds.shape[1])
-        else:  # one grid for every row: each set of first bins once (neighbouring speeds often
-            # share theirs), the slot of each bin they meet once
-            grid = first[0]
-            new = np.r_[True, (grid[1:] != grid[:-1]).any(axis=1)]
-            group = np.cumsum(new) - 1
-            grid = grid[new]
-            start = int(grid.min())
-            met = np.zeros(int(grid.max()) + 1 - start, dtype=bool)
-            met[grid - start] = True
-            *slots, e = self._slots(np.flatnonzero(met) + start, exclude)
-            cols = np.cumsum(met)[grid - start] - 1
-            e = np.take(e, cols, axis=1)
-            speeds = np.broadcast_to(speeds, (rows, speeds.shape[1]))
-        if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
-            top2 = np.sort(e, axis=2)[:, :, -2:]
-            x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
-        else:
-            x = np.zeros(e.shape[:2])
-        if odd_tail > 0:
-            h = np.rint(multiples) if index is None else index
-            whole = np.isclose(multiples, np.rint(multiples)) if index is None \
-                else np.ones(h.size, dtype=bool)
-            for k in (2, 3):
-                off = (h % k != 0) & whole
-                if off.any() and (h >= k).any():
-                    limit = chi2_quantile(odd_tail, 2 * int(off.sum()))
-                    x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
-        x = x[:, group]
-        for a, b in forbid:
-            x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
-        best = np.argmax(x, axis=1)
-        out = []
-        for b, i in enumerate(best):
-            qbest, bins, u = (a[b, cols[group[i]]] for a in slots)
-            out.append(Comb(family, float(speeds[b, i]), bins * df, qbest, u, float(x[b, i]),
-                            chi2_log10_tail(float(x[b, i]), 2 * multiples.size), trials, b))
-        return out
+            if e.shape[2] > 1:  # no single line makes a comb: the strongest counts as the second
+                top2 = np.sort(e, axis=2)[:, :, -2:]
+                x = 2.0 * (e.sum(axis=2) - top2[:, :, 1] + top2[:, :, 0])
+            else:
+                x = np.zeros(e.shape[:2])
+            for off, limit in zip(*odd):
+                x = np.where(2.0 * e[:, :, off].sum(axis=2) >= limit, x, 0.0)
+            for a, b in forbid:
+                x = np.where((speeds >= a) & (speeds <= b), 0.0, x)
+            picks = [(float(speeds[b, 0]), *(a[b, 0] for a in slots), float(x[b, 0]))
+                     for b in range(speeds.shape[0])]
+        else:  # one grid for every row (the window's geometry: kept across windows)
+            grid, trials, bins, cols, group = speed_grid(
+                float(speed_lo), float(speed_hi), tuple(multiples.tolist()), float(f0_hz), df,
+                self.q.shape[1])
+            if exclude is None:
+                exclude = np.zeros(self.q.shape[1], dtype=bool)
+            elif not exclude.flags.writeable:  # (one compiled variant: writeable arrays)
+                exclude = exclude.copy()
+            allowed = np.ones(grid.size, dtype=bool)
+            for a, b in forbid:
+                allowed &= ~((grid >= a) & (grid <= b))
+            *slots, best, x = grid_comb(self.q, exclude, bins, cols, group, allowed,
+                                        self.sorted, self.n, self.q_t, self.s_t, self.beta,
+                                        *odd, float(SLOT_BINS))
+            picks = [(float(grid[i]), *(a[b, cols[group[i]]] for a in slots), float(x[b]))
+                     for b, i in enumerate(best)]
+        return [Comb(family, speed, bins * df, qbest, u, x, chi2_log10_tail(x, 2 * multiples.size),
+                     trials, b) for b, (speed, qbest, bins, u, x) in enumerate(picks)]
 
 
 # --- the fault families -------------------------------------------------------------------------
@@ -395,6 +376,16 @@ def mains_mask(freqs_hz: np.ndarray, mains_hz: Sequence[float], tolerance: float
         harmonic = k * base
         mask |= np.abs(freqs_hz - harmonic) <= np.maximum(tolerance * harmonic,
                                                           0.5 * resolution_hz)
+    return mask
+
+
+@functools.lru_cache(maxsize=64)
+def mains_bins(n_bins: int, df: float, mains_hz: tuple[float, ...], tolerance: float
+               ) -> np.ndarray:
+    """:func:`mains_mask` of the bins ``0, df, ..., (n_bins - 1) df`` (read-only: a stream's
+    windows share it)."""
+    mask = mains_mask(np.arange(n_bins) * df, mains_hz, tolerance, df)
+    mask.flags.writeable = False
     return mask
 
 
