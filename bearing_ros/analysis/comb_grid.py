@@ -6,9 +6,11 @@ range only, which a stream repeats window after window: it is kept (``lru_cache`
 arrays). The loop (:func:`grid_comb`: the slots' p-values, Fisher's statistic per set of first
 bins and the best speed; :func:`line_maxima` and :func:`tail_model`: a line population;
 :func:`chi2_tail`) is numba, ``cache=True``: compiled on the first call of a process whose cache
-lacks it, never on import (:data:`~bearing_ros.physics.warm.PARTS` ``analysis`` fills the cache).
-Its arithmetic is NumPy's and Python's, operation for operation, so that the result is the same to
-the bit: the tail's count and exponential, ``-ln u``, the sums in NumPy's pairwise order
+lacks it (about 3 s of CPU, once per install), loaded from the cache after, never on import.
+Without ``fastmath``, compiled and cached code give the same bits, so, unlike the simulation's
+kernels (:mod:`~bearing_ros.physics.warm`), they need no warm-up for records to agree across
+processes. Its arithmetic is NumPy's and Python's, operation for operation, so that the result is
+the same to the bit: the tail's count and exponential, ``-ln u``, the sums in NumPy's pairwise order
 (:func:`pairwise_sum`), the strongest line counting as the second. Units: see
 :mod:`~bearing_ros.analysis.lines`.
 """

@@ -19,14 +19,13 @@ if TYPE_CHECKING:
     from .rig import Realism
 
 
-PARTS = ("lockstep", "lone", "rig", "analysis")
+PARTS = ("lockstep", "lone", "rig")
 """The kernels :func:`exercise` runs, in groups that compile independently: a lock-step block
 (:func:`~bearing_ros.physics.batch.simulate_batch`, about 50 s of CPU cold); a lone run with
 cage slip and a speed ramp that comes to rest at the model's speed, whose second chunk resets the
-kernel's speeds (:mod:`~bearing_ros.physics.integrator`, about 33 s); a lone run of a rig with
+kernel's speeds (:mod:`~bearing_ros.physics.integrator`, about 33 s); and a lone run of a rig with
 every source of :class:`~bearing_ros.physics.rig.Realism` on (the kernel's rig variant and the
-output chain, :mod:`~bearing_ros.physics.chain`, about 38 s); and one window's analysis (the
-comb search's kernels, :mod:`~bearing_ros.analysis.comb_grid`, about 3 s)."""
+output chain, :mod:`~bearing_ros.physics.chain`, about 38 s)."""
 PAPER_RIG = PARTS[:2]
 """The parts a simulation without :class:`~bearing_ros.physics.rig.Realism` runs: what the demo,
 the calibration and the datasets compile (the default of :func:`cache_kernels`)."""
@@ -57,12 +56,6 @@ def exercise(part: str | None = None) -> None:
         from .integrator import simulate
 
         simulate(model, 0.002, realism=every_source(), seed=0)
-    if part in (None, "analysis"):
-        import numpy as np
-
-        from ..analysis.diagnostics import analyze
-
-        analyze(np.random.default_rng(0).standard_normal(4096), 8192.0, model.bearing, 1500.0)
 
 
 def every_source() -> Realism:
