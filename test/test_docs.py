@@ -86,3 +86,18 @@ def test_the_link_check_sees_links(tmp_path: Path) -> None:
     assert slug("The monitor's update cost") == "the-monitors-update-cost"
     assert slug("What moved in 0.2") == "what-moved-in-02"
     assert slug("The recorder and `bearing-ros log`") == "the-recorder-and-bearing-ros-log"
+
+
+def test_the_layout_page_names_every_module() -> None:
+    """docs/layout.md says where every module is: each by its path, or its folder by a row of
+    its own (a subpackage described as a whole)."""
+    page = (REPO / "docs" / "layout.md").read_text()
+    missing = []
+    for path in sorted((REPO / "bearing_ros").rglob("*.py")):
+        rel = path.relative_to(REPO)
+        if path.name == "__init__.py" or f"`{rel.as_posix()}`" in page:
+            continue
+        if rel.parent.as_posix() != "bearing_ros" and f"`{rel.parent.as_posix()}/`" in page:
+            continue
+        missing.append(rel.as_posix())
+    assert not missing, f"docs/layout.md does not name {missing}"
