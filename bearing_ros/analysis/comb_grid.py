@@ -23,9 +23,6 @@ import math
 import numpy as np
 from numba import njit
 
-from .lines import chi2_quantile
-
-
 GRID_CACHE = 512
 """Speed grids (:func:`speed_grid`) and odd-line sets (:func:`odd_lines`) kept: they depend on
 the window's geometry and the speed range only, which a stream repeats window after window."""
@@ -62,6 +59,13 @@ def speed_grid(speed_lo: float, speed_hi: float, multiples: tuple[float, ...], f
     cols = np.cumsum(met)[grid - start] - 1
     _read_only(speeds, bins, cols, group)
     return speeds, trials, bins, cols, group
+
+
+@functools.lru_cache(maxsize=256)
+def chi2_quantile(p: float, dof: int) -> float:
+    """The ``x`` at which the chi-square tail with ``dof`` degrees of freedom is ``p``."""
+    from scipy.stats import chi2
+    return float(chi2.isf(p, dof))
 
 
 @functools.lru_cache(maxsize=GRID_CACHE)

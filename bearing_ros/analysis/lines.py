@@ -87,13 +87,6 @@ def _log_factorials(n: int) -> np.ndarray:
     return out
 
 
-@functools.lru_cache(maxsize=256)
-def chi2_quantile(p: float, dof: int) -> float:
-    """The ``x`` at which the chi-square tail with ``dof`` degrees of freedom is ``p``."""
-    from scipy.stats import chi2
-    return float(chi2.isf(p, dof))
-
-
 @dataclass
 class Comb:
     """The best-aligned comb of one family in one spectrum.
