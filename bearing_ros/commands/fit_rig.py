@@ -79,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
         records.append(Healthy(x, float(fs), make_model(bearing, operating)))
     one = len(records) == 1
     fitted_on = {"record": ", ".join(f.name for f in args.files), "channel": args.channel,
-                 "rpm": rpms[0] if one else rpms, "load_n": operating.load_n,
-                 "clearance_um": operating.clearance_um, "bearing": bearing.name}
+                 "rpm": rpms[0] if one else rpms, "load_n": args.load_n,
+                 "clearance_um": args.clearance_um, "bearing": bearing.name}
     fit = fit_rig(records, band=None if args.band is None else tuple(args.band),
                   n_modes=args.modes or N_MODES, fitted_on=fitted_on)
     text = yaml.safe_dump(fit.rig.as_dict(), sort_keys=False)
