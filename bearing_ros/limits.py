@@ -186,6 +186,9 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "surface_scale": Limit("factor on the rig file's race waviness and roughness", 0.0, 100.0),
     "tone_scale": Limit("factor on every tone amplitude of the rig file", 0.0, 100.0),
     "daq_noise_scale": Limit("factor on the rig file's DAQ noise density", 0.0, 100.0),
+    # a dataset record's speed (dataset.spec): linear from rpm to rpm times this over the record
+    "rpm_end_ratio": Limit("speed at a record's end over its speed at the start (1: steady, 2: "
+                           "a run-up to twice the speed, 0.5: a coast-down to half)", 0.25, 4.0),
     # the simulated stream (simulate, the simulator node)
     "fs_hz": Limit("output sample rate", 1000.0, 204800.0, "Hz",
                    note="below 1 kHz the output cannot hold the fault lines and a band to "

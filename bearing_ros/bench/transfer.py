@@ -51,6 +51,7 @@ import numpy as np
 
 from ..analysis.diagnostics import analyze
 from ..analysis.lines import line_names
+from ..dataset.shard import record_rpm
 from ..io.labelled import LabelledRecord, read_folder
 from ..physics.bearing import Bearing
 from ..physics.model import CONDITIONS
@@ -126,9 +127,11 @@ def at_analysis_rate(x: np.ndarray, fs_hz: float) -> np.ndarray:
     return resample_poly(np.asarray(x, dtype=float), ratio.numerator, ratio.denominator)
 
 
-def window_features(x: np.ndarray, bearing: Bearing, rpm: float) -> np.ndarray:
-    """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit)."""
-    a = analyze(x, ANALYSIS_FS_HZ, bearing, rpm)
+def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
+                    shaft_hz: np.ndarray | None = None) -> np.ndarray:
+    """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit; ``shaft_hz``:
+    the speed of every sample, rev/s, for a window whose speed varies)."""
+    a = analyze(x, ANALYSIS_FS_HZ, bearing, rpm, shaft_hz=shaft_hz)
     f = a.features
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
@@ -156,9 +159,12 @@ class Training:
 
 def training_set(dataset: Any, bearing: Bearing) -> Training:
     """Features and labels of every record of ``dataset`` (a :func:`bearing_ros.dataset.open`),
-    its ``y`` axis, in record order."""
+    its ``y`` axis, in record order (a run-up or coast-down with its speed as a speed
+    channel)."""
     manifest = dataset.manifest
     rpm = manifest.column("rpm").to_numpy()
+    ratio = manifest.column("rpm_end_ratio").to_numpy() \
+        if "rpm_end_ratio" in manifest.column_names else np.ones(len(rpm))
     fs_hz = float(manifest.column("fs_hz").to_numpy()[0])
     duration = float(manifest.column("duration_s").to_numpy()[0])
     condition = manifest.column("condition").to_numpy(zero_copy_only=False).astype(str)
@@ -166,7 +172,10 @@ def training_set(dataset: Any, bearing: Bearing) -> Training:
     for name in dataset.shards():
         ids, signals = dataset.shard_signals(name)
         for r, s in zip(ids, signals):
-            rows[r] = window_features(windows(s[1], fs_hz, duration)[0], bearing, float(rpm[r]))
+            speed = None if ratio[r] == 1.0 else \
+                record_rpm(rpm[r], ratio[r], duration, ANALYSIS_FS_HZ) / 60.0
+            rows[r] = window_features(windows(s[1], fs_hz, duration)[0], bearing, float(rpm[r]),
+                                      speed)
     rigs: dict[str, int] = {}
     if "rig" in manifest.column_names:
         for name in manifest.column("rig").to_numpy(zero_copy_only=False).astype(str):

@@ -7,8 +7,10 @@ shard or which worker runs it:
 * Its seed is drawn from ``SeedSequence(spec.seed, spawn_key=(record_id,))``, which also gives one
   uniform variate per quantity of :data:`~bearing_ros.dataset.spec.QUANTITIES` (fixed ones too,
   so randomising one more quantity leaves the others' draws as they were), then one for the
-  rig file (a spec with several: each equally likely) and last one for the spall profile (a spec
-  drawing among several: each equally likely). A record of a rig file takes its structure
+  rig file (a spec with several: each equally likely), one for the spall profile (a spec
+  drawing among several: each equally likely) and last those of
+  :data:`~bearing_ros.dataset.spec.SPEED_QUANTITIES` (added later: the words before are those
+  of a plan without them). A record of a rig file takes its structure
   (:mod:`~bearing_ros.dataset.rigs`).
 * Random specs cycle through the conditions (record r has ``conditions[r % len]``: the labels are
   balanced); grid specs run through every combination of the grid's axes in
@@ -16,12 +18,12 @@ shard or which worker runs it:
   records each, the quantities off the grid drawn per record as above.
 
 Shards are planned from the records alone (so they too depend on nothing else): records whose
-speed is equal and that have no cage slip are cut into blocks of
-:data:`~bearing_ros.physics.kernels.LOCKSTEP_LANES` that the batch integrator runs in
-lock-step; a remainder of fewer than :data:`LOCKSTEP_MIN` records, and every record with cage
-slip or of a rig file with sources or a chain (which the batch integrator has no variant for), runs
-alone (a lock-step block costs nearly as much part empty as full). Blocks never straddle
-a shard.
+speed is equal and steady and that have no cage slip are cut into blocks of
+:data:`~bearing_ros.physics.kernels.LOCKSTEP_LANES` that the batch integrator runs in lock-step;
+a remainder of fewer than :data:`LOCKSTEP_MIN` records, and every record with cage slip, a
+run-up or coast-down (``rpm_end_ratio`` other than 1), or of a rig file with sources or a chain
+(which the batch integrator has no variant for), runs alone (a lock-step block costs nearly as
+much part empty as full). Blocks never straddle a shard.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import numpy as np
 from ..physics.kernels import LOCKSTEP_LANES
 from ..physics.model import Operating
 from .rigs import realism_on
-from .spec import QUANTITIES, STRUCTURE_QUANTITIES, Spec, choose
+from .spec import QUANTITIES, SPEED_QUANTITIES, STRUCTURE_QUANTITIES, Spec, choose
 
 LOCKSTEP_MIN = 7
 """Fewest records of one speed worth a lock-step block. Measured in CPU time on this machine
@@ -43,6 +45,12 @@ of 8 0.088, of 4 0.080, one case alone through :func:`~bearing_ros.physics.integ
 0.013: a block costs about 0.075 + 0.0018 k, k lone cases 0.013 k, even at k = 7."""
 SEED_BITS = 63
 """Record seeds are non-negative int64 (``seed`` column of the manifest)."""
+FIRST_WORDS = len(QUANTITIES) - len(SPEED_QUANTITIES)
+"""Quantities whose variates come before the rig file's and the spall profile's."""
+RIG_WORD, PROFILE_WORD = FIRST_WORDS, FIRST_WORDS + 1
+"""Indices of the rig file's and the spall profile's variates among a record's variates."""
+VARIATE = tuple(k if k < FIRST_WORDS else k + 2 for k in range(len(QUANTITIES)))
+"""Index of each quantity's variate (in :data:`QUANTITIES` order) among a record's variates."""
 
 
 @dataclass(frozen=True)
@@ -89,9 +97,9 @@ class Plan:
 
 
 def record_words(seed: int, record_id: int) -> np.ndarray:
-    """The record's random words: [0] its seed, [1 + q] the variate of quantity q, then the rig
-    file's and the spall profile's (uint64; a longer state extends a shorter one, so the words
-    before the profile's are those of a plan without it)."""
+    """The record's random words: [0] its seed, then its variates (:data:`VARIATE`,
+    :data:`RIG_WORD`, :data:`PROFILE_WORD`) (uint64; a longer state extends a shorter one, so
+    the words before those added later are those of a plan without them)."""
     ss = np.random.SeedSequence(seed, spawn_key=(record_id,))
     return ss.generate_state(3 + len(QUANTITIES), np.uint64)
 
@@ -119,11 +127,11 @@ def draw_records(spec: Spec) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndar
         condition[r] = point.pop("condition") if spec.grid else \
             spec.conditions[r % len(spec.conditions)]
         for k, q in enumerate(QUANTITIES):
-            values[q][r] = point[q] if q in point else spec.draws[q].pick(float(u[k]))
+            values[q][r] = point[q] if q in point else spec.draws[q].pick(float(u[VARIATE[k]]))
         if spec.profiles:
-            profiles[r] = spec.profiles[choose(u[-1], len(spec.profiles))]
+            profiles[r] = spec.profiles[choose(u[PROFILE_WORD], len(spec.profiles))]
         if spec.rigs:
-            rigs[r] = choose(u[-2], len(spec.rigs))
+            rigs[r] = choose(u[RIG_WORD], len(spec.rigs))
             structure = spec.rigs[rigs[r]].rig.structure
             for q in STRUCTURE_QUANTITIES:
                 values[q][r] = float(getattr(structure, q))
@@ -137,7 +145,8 @@ def plan(spec: Spec) -> Plan:
     groups: dict[float, list[int]] = {}
     singles: list[int] = []
     for r in range(len(seeds)):
-        if values["cage_slip"][r] > 0 or (spec.rigs and realism_on(spec.rigs[rigs[r]].rig)):
+        if values["cage_slip"][r] > 0 or values["rpm_end_ratio"][r] != 1.0 or \
+                (spec.rigs and realism_on(spec.rigs[rigs[r]].rig)):
             singles.append(r)
         else:
             groups.setdefault(float(values["rpm"][r]), []).append(r)

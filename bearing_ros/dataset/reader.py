@@ -16,7 +16,7 @@ import numpy as np
 
 from ..io.files import within
 from .layout import MANIFEST_NAME, DatasetError
-from .shard import FORMAT, META_KEY, SIGNAL_COLUMNS
+from .shard import FORMAT, META_KEY, SIGNAL_COLUMNS, record_rpm
 
 
 def open(path: str | Path) -> "Dataset":
@@ -128,6 +128,18 @@ class Dataset:
                 out = np.empty((ids.size,) + signals.shape[1:], signals.dtype)
             out[where] = signals[self._row[ids[where]]]
         return out if out is not None else np.empty((0, len(SIGNAL_COLUMNS), 0), np.float32)
+
+    def speed_rpm(self, record_id: int) -> np.ndarray:
+        """The shaft speed at every sample of a record, rev/min
+        (:func:`~bearing_ros.dataset.shard.record_rpm`: constant but on a run-up or coast-down;
+        a manifest without ``rpm_end_ratio`` holds steady records)."""
+        if not 0 <= record_id < len(self):
+            raise DatasetError(f"record ids must lie in 0..{len(self) - 1}")
+        row = {c: self.manifest.column(c)[record_id].as_py()
+               for c in ("rpm", "duration_s", "fs_hz")}
+        ratio = self.manifest.column("rpm_end_ratio")[record_id].as_py() \
+            if "rpm_end_ratio" in self.manifest.column_names else 1.0
+        return record_rpm(row["rpm"], ratio, row["duration_s"], row["fs_hz"])
 
     def indicators(self) -> Any:
         """The manifest joined with every shard's indicator columns (no signals), ordered by

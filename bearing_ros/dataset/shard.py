@@ -8,14 +8,15 @@ This is what a Dask task runs (:func:`run_shard`); it needs nothing but its
 
 with ``a`` the simulated sensor acceleration (m/s^2, lock-step blocks through
 :func:`~bearing_ros.physics.batch.simulate_batch`, lone records and those with cage slip or a
-rig file's sources and chain through :func:`~bearing_ros.physics.integrator.simulate` seeded
-with the record's seed, with the rig's realism scaled by the record's factors,
-:func:`~bearing_ros.dataset.rigs.scaled_realism`; a rig's own sensor gain multiplies
-``sensor_gain``) and ``n`` white
-Gaussian noise from :func:`~bearing_ros.physics.rig.noise_generator` (``SeedSequence((seed,
-NOISE_STREAM))``), a stream apart from the integrator's.
-The indicators are those the monitor computes (:func:`~bearing_ros.analysis.diagnostics.analyze`
-with the default settings) on the vertical axis ``y`` as stored.
+rig file's sources and chain or a varying speed (:func:`record_speed`) through
+:func:`~bearing_ros.physics.integrator.simulate` seeded with the record's seed, with the rig's
+realism scaled by the record's factors, :func:`~bearing_ros.dataset.rigs.scaled_realism`; a
+rig's own sensor gain multiplies ``sensor_gain``) and ``n`` white Gaussian noise from
+:func:`~bearing_ros.physics.rig.noise_generator` (``SeedSequence((seed, NOISE_STREAM))``), a
+stream apart from the integrator's. The indicators are those the monitor computes
+(:func:`~bearing_ros.analysis.diagnostics.analyze` with the default settings) on the vertical
+axis ``y`` as stored; on a run-up or coast-down with the record's speed as its speed channel
+(:func:`record_rpm`: the envelopes over shaft angle).
 
 A shard is written to a temporary name, flushed to disk and renamed, with Parquet page checksums
 and its identity (spec fingerprint, code hash, dtype, record ids) in the file's metadata, so a
@@ -45,6 +46,7 @@ from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
 from ..physics.model import Model, Operating, Structure
 from ..physics.rig import Rig, noise_generator, sensor_output
+from ..physics.speed import SpeedProfile
 from .plan import Unit
 from .rigs import realism_on, scaled_realism
 from .spec import OPERATING_QUANTITIES, STRUCTURE_QUANTITIES
@@ -147,6 +149,24 @@ def record_model(bearing: Bearing, condition: str, values: dict[str, float],
                  operating)
 
 
+def record_speed(rpm: float, rpm_end_ratio: float, start_s: float, duration_s: float
+                 ) -> SpeedProfile | None:
+    """The shaft speed of a record on the simulation's clock: ``rpm`` (rev/min) until its first
+    sample at ``start_s`` (s; the settling before it), linear to ``rpm * rpm_end_ratio`` at its
+    end ``duration_s`` later, constant after; None for a steady record (ratio 1)."""
+    if rpm_end_ratio == 1.0:
+        return None
+    return SpeedProfile((start_s, start_s + duration_s), (rpm, rpm * rpm_end_ratio))
+
+
+def record_rpm(rpm: float, rpm_end_ratio: float, duration_s: float, fs_hz: float) -> np.ndarray:
+    """The shaft speed at every sample of a stored record (rev/min; sample k at k / fs_hz s after
+    the first), from its manifest's ``rpm``, ``rpm_end_ratio``, ``duration_s`` and ``fs_hz``."""
+    t = np.arange(int(round(duration_s * fs_hz))) / fs_hz
+    profile = record_speed(rpm, rpm_end_ratio, 0.0, duration_s)
+    return np.full(t.size, float(rpm)) if profile is None else profile.rpm_at(t)
+
+
 def add_sensor(a: np.ndarray, seed: int, sensor_gain: float, noise_rms: float) -> np.ndarray:
     """``sensor_gain * a`` plus the record's white noise of RMS ``noise_rms`` (m/s^2), (2, n):
     the rig's sensor (:func:`~bearing_ros.physics.rig.sensor_output`) with its noise stream."""
@@ -191,9 +211,12 @@ def simulate_rows(task: ShardTask, together: bool = False) -> np.ndarray:
         for k in range(unit.start, unit.stop) if not unit.lockstep else ():
             rig = rigs[k]
             realism = scaled_realism(rig.realism, row_values[k]) if realism_on(rig) else None
+            start = int(round(s.settle_s * s.fs_hz)) / s.fs_hz
+            speed = record_speed(row_values[k]["rpm"], row_values[k]["rpm_end_ratio"], start,
+                                 s.duration_s)
             put(k, simulate(models[k], s.duration_s, s.fs_hz, settle_s=s.settle_s,
                             seed=int(task.seed[k]), cage_slip=row_values[k]["cage_slip"],
-                            realism=realism, sensor_gain=rig.sensor_gain),
+                            rpm_profile=speed, realism=realism, sensor_gain=rig.sensor_gain),
                 1.0)
     return out
 
@@ -205,8 +228,10 @@ def indicator_rows(y: np.ndarray, task: ShardTask) -> dict[str, list]:
     columns: dict[str, list] = {name: [] for name in feature_names() + FAULT_COLUMNS}
     config = DiagnosticsConfig()
     for k in range(y.shape[0]):
-        analysis = analyze(y[k].astype(np.float64), s.fs_hz, bearing,
-                           float(task.values["rpm"][k]), config)
+        rpm, ratio = float(task.values["rpm"][k]), float(task.values["rpm_end_ratio"][k])
+        shaft_hz = None if ratio == 1.0 else record_rpm(rpm, ratio, s.duration_s, s.fs_hz) / 60
+        analysis = analyze(y[k].astype(np.float64), s.fs_hz, bearing, rpm, config,
+                           shaft_hz=shaft_hz)
         for name in feature_names():
             columns[name].append(float(analysis.features[name]))
         columns["fault_call"].append(analysis.decision.fault)

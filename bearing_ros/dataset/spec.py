@@ -28,6 +28,12 @@ or, on a rig file's structure, sources and chain, with their randomisation
     mode_freq_scale: [0.8, 1.2]
     daq_noise_scale: [0.5, 2.0]
 
+and run-ups and coast-downs: ``rpm_end_ratio`` (default 1, steady) is the speed at the record's
+end over ``rpm``, its speed at the start; in between it is linear in time
+(:func:`~bearing_ros.dataset.shard.record_speed`)::
+
+    rpm_end_ratio: {choice: [1.0, 0.5, 2.0]}
+
 Quantities (one source each): the numeric :class:`~bearing_ros.physics.model.Operating` fields
 (their limits, like the signal quantities' and the sample rate's, from
 :data:`bearing_ros.limits.LIMITS`, the table every command reads), the signal quantities
@@ -36,8 +42,9 @@ Quantities (one source each): the numeric :class:`~bearing_ros.physics.model.Ope
 the simulated acceleration: the sensor's sensitivity error), and every
 :class:`~bearing_ros.physics.model.Structure` field (domain randomisation of the rig), or with a
 ``rig`` the factors of :data:`~bearing_ros.dataset.rigs.RIG_QUANTITIES` on the rig file's
-sources and chain (the rig file then sets the structure). A quantity left out keeps the model's
-default (the rig's, 1 for a factor). Every error is one line naming the key.
+sources and chain (the rig file then sets the structure), and ``rpm_end_ratio``. A quantity left
+out keeps the model's default (the rig's, 1 for a factor or the ratio). Every error is one line
+naming the key.
 """
 
 from __future__ import annotations
@@ -66,14 +73,19 @@ SIGNAL_QUANTITIES: tuple[str, ...] = ("noise_rms", "cage_slip", "sensor_gain")
 """What the dataset adds to the simulated acceleration: noise, cage slip, sensor gain."""
 STRUCTURE_QUANTITIES: tuple[str, ...] = tuple(k for k in STRUCTURE_KEYS if k not in SWITCHES)
 """The numeric :class:`Structure` fields (masses, stiffnesses, damping, elastic constants)."""
+SPEED_QUANTITIES: tuple[str, ...] = ("rpm_end_ratio",)
+"""How the speed moves over a record (run-ups and coast-downs; ``rpm`` is its start). Added
+after the others: its variate follows the rig's and the profile's
+(:func:`~bearing_ros.dataset.plan.record_words`), and at its default it is left out of
+:meth:`Spec.canonical`, so a spec without it makes the records and fingerprint it made before."""
 QUANTITIES: tuple[str, ...] = (OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
-                               + RIG_QUANTITIES)
+                               + RIG_QUANTITIES + SPEED_QUANTITIES)
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}
 DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_QUANTITIES},
                               **SIGNAL_DEFAULTS,
                               **{q: float(getattr(Structure, q)) for q in STRUCTURE_QUANTITIES},
-                              **RIG_DEFAULTS}
+                              **RIG_DEFAULTS, "rpm_end_ratio": 1.0}
 """Value of a quantity the spec leaves out."""
 
 DEFAULT_SETTLE_S = 0.05
@@ -174,7 +186,8 @@ class Spec:
                 "conditions": list(self.conditions), "records": self.n_records,
                 "repeats": self.repeats, "settle_s": self.settle_s, "bearing": self.bearing,
                 "shard_records": self.shard_records, "indicators": self.indicators,
-                "draws": {q: [d.kind, list(d.values)] for q, d in self.draws.items()},
+                "draws": {q: [d.kind, list(d.values)] for q, d in self.draws.items()
+                          if q not in SPEED_QUANTITIES or d != Draw("fixed", (DEFAULTS[q],))},
                 "grid": {q: list(v) for q, v in self.grid.items()},
                 "rigs": [r.canonical() for r in self.rigs],
                 **({"defect_profile": list(self.profiles)} if self.profiles else {})}
@@ -295,8 +308,15 @@ def _check_combination(spec: Spec, geometry: Any) -> None:
         if faulty and bounds(spec, q)[0] <= 0:
             raise SpecError(f"{q} reaches 0 but the conditions hold {faulty[0]!r}: a faulty "
                             "record needs a defect")
+    low, high = bounds(spec, "rpm")
+    ratio_low, ratio_high = bounds(spec, "rpm_end_ratio")
+    for end in (low * ratio_low, high * ratio_high):
+        refusal = ANALYSED_RPM.refusal(end, echo=False)
+        if refusal:
+            raise SpecError(f"rpm_end_ratio: takes the speed at a record's end to {end:g} rpm, "
+                            f"which {refusal}")
     if spec.indicators:
-        rpm = bounds(spec, "rpm")[0]
+        rpm = low * min(1.0, ratio_low)
         need = min_duration_s(fault_frequencies(geometry, rpm), DiagnosticsConfig())
         if spec.duration_s < need:
             raise SpecError(f"duration_s {spec.duration_s:g} is too short for the indicators at "
