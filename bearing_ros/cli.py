@@ -35,7 +35,7 @@ from .errors import (EXIT_BROKEN_PIPE, EXIT_ERROR, expected, one_line, raise_ter
 
 COMMANDS = ("info", "run", "param", "watch", "simulate", "bench", "analyze", "calibrate",
             "bench_monitor", "demo", "bench_pairs", "sweep", "log", "bench_recorder", "dataset",
-            "fit_rig", "bench_real", "bench_transfer", "bench_rig")
+            "fit_rig", "bench_real", "bench_transfer", "bench_rig", "bench_surface")
 
 
 class Parser(argparse.ArgumentParser):

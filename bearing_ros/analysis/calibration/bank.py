@@ -36,7 +36,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ...physics.model import make_model
+from ...physics.model import Model, make_model
 from ..diagnostics_config import DiagnosticsConfig
 from ..indicators import Moments, indicators
 from ..spectra import amplitude_spectrum
@@ -77,6 +77,19 @@ def record_windows(x: np.ndarray, fs_hz: float, window_s: float,
                      for i in range(0, x.size - n + 1, n)])
 
 
+def node_cases(point: OperatingPoint, condition: str, settings: CalibrationSettings,
+               draws: np.ndarray) -> list[tuple[Model, float]]:
+    """The models and sensor gains of a node's records, draw-major (see
+    :func:`simulate_node`)."""
+    cases = []
+    for draw in draws:
+        for c in settings.clearances_um:
+            op, structure, gain = apply_draw(settings.prior, draw,
+                                             point.operating(condition, c), point.structure)
+            cases.append((make_model(point.bearing, op, structure), gain))
+    return cases
+
+
 def simulate_node(point: OperatingPoint, condition: str, settings: CalibrationSettings,
                   draws: np.ndarray, progress: Callable[[float], None] | None = None
                   ) -> np.ndarray:
@@ -88,12 +101,7 @@ def simulate_node(point: OperatingPoint, condition: str, settings: CalibrationSe
     every block the batch integrator runs."""
     from ...physics.batch import simulate_batch
 
-    cases = []
-    for draw in draws:
-        for c in settings.clearances_um:
-            op, structure, gain = apply_draw(settings.prior, draw,
-                                             point.operating(condition, c), point.structure)
-            cases.append((make_model(point.bearing, op, structure), gain))
+    cases = node_cases(point, condition, settings, draws)
     n_win = int(round(point.window_s * point.fs_hz))
     w = settings.windows
     out = np.empty((len(cases), w, K), dtype=np.float32)
