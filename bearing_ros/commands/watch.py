@@ -163,28 +163,29 @@ def _redraw(lines: list[str], drawn: int) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..errors import Terminated
     from ..nodes import init_client, loopback_env
+    from ..nodes.common import stop_signals
 
     for note in loopback_env():
         print(f"watch: {note}", file=sys.stderr)
+    monitors = Monitors(args.target)
+    in_place = sys.stdout.isatty() and not args.lines
+    init_client()
+    with stop_signals() as stopped:  # Ctrl-C and SIGTERM only set a flag while the loop runs
+        return _watch(monitors, in_place, stopped)
 
+
+def _watch(monitors: Monitors, in_place: bool, stopped: list[int]) -> int:
+    """:func:`run`'s loop, while ``stopped`` collects SIGINT and SIGTERM."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
 
+    from ..errors import Terminated
     from ..nodes.common import reliable_qos
 
-    monitors = Monitors(args.target)
-    in_place = sys.stdout.isatty() and not args.lines
     received: list[tuple[str, str, str, dict[str, str], float]] = []
     names = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
-    init_client()
     node = None
-    # Ctrl-C and SIGTERM only set a flag while the loop runs: raised inside rclpy's take of a
-    # message, pybind11 turns the KeyboardInterrupt into a RuntimeError (a traceback, exit 1)
-    stopped: list[int] = []
-    previous = {sig: signal.signal(sig, lambda signum, _: stopped.append(signum))
-                for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         node = rclpy.create_node("bearing_ros_watch")
 
@@ -217,13 +218,7 @@ def run(args: argparse.Namespace) -> int:
         if signal.SIGTERM in stopped:
             raise Terminated()  # SIGTERM: 143, as every command
         return 0  # Ctrl-C is how a watch ends
-    except KeyboardInterrupt as exc:  # before the loop
-        if isinstance(exc, Terminated):
-            raise
-        return 0
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         if node is not None:  # its subscription gone before the context: a prompt exit
             node.destroy_node()
         rclpy.try_shutdown()

@@ -6,6 +6,7 @@ No node imports another node; each imports this module and the pure cores.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import inspect
 import math
@@ -15,7 +16,7 @@ import signal
 import sys
 import threading
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from ..config import load_yaml
 from ..errors import EXIT_ERROR, expected, one_line
@@ -314,6 +315,22 @@ def _print_stacks(signum: int, frame: Any) -> None:
     faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
 
 
+@contextlib.contextmanager
+def stop_signals() -> Iterator[list[int]]:
+    """While the block runs, SIGINT and SIGTERM only append their number to the list it is
+    given (the previous handlers are put back after): a spin loop polls it and ends cleanly.
+    Raised inside rclpy's take of a message, a KeyboardInterrupt would come out as pybind11's
+    RuntimeError (a traceback, exit 1)."""
+    stopped: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, _: stopped.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stopped
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
     """Start rclpy, build the node, spin until SIGINT/SIGTERM or the node finishes.
 
@@ -328,16 +345,19 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
     parameter values, an unreadable ``--params-file``, ROS arguments rcl refuses) prints one line
     (:func:`bearing_ros.errors.one_line`) and returns 2; otherwise the node's ``exit_code``.
     """
+    argv = sys.argv if args is None else args
+    prog = os.path.basename((argv or ["node"])[0])
+    with stop_signals() as stopped:
+        return _spin(factory, argv, prog, stopped)
+
+
+def _spin(factory: Callable[[], Any], argv: list[str], prog: str, stopped: list[int]) -> int:
+    """:func:`run`'s body, while ``stopped`` collects SIGINT and SIGTERM."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    argv = sys.argv if args is None else args
-    prog = os.path.basename((argv or ["node"])[0])
-    stop = threading.Event()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set())
-                for sig in (signal.SIGINT, signal.SIGTERM)}
-    previous[signal.SIGUSR1] = signal.signal(signal.SIGUSR1, _print_stacks)
+    previous = signal.signal(signal.SIGUSR1, _print_stacks)
     node = executor = None
     try:
         try:
@@ -352,7 +372,7 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         finished = getattr(node, "finished", threading.Event())
-        while not stop.is_set() and not finished.is_set():
+        while not stopped and not finished.is_set():
             executor.spin_once(timeout_sec=0.1)
         node.shutdown(executor)
         return int(getattr(node, "exit_code", 0))
@@ -362,5 +382,4 @@ def run(factory: Callable[[], Any], args: list[str] | None = None) -> int:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        signal.signal(signal.SIGUSR1, previous)
