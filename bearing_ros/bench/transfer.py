@@ -211,22 +211,35 @@ def tested_records(folder: Path, exclude: Iterable[str] = ()) -> list[LabelledRe
 
 @dataclass
 class FolderResult:
-    """One real folder's calls: ``table[true][called]`` window counts over :data:`LABELS`;
-    ``by_record[record]``: the record's condition and its windows' calls (counts by call)."""
+    """One real folder's calls: ``by_record[record]``, the record's condition and its windows'
+    calls (counts by call), of ``records`` tested."""
 
     folder: str
     records: int
-    windows: int
-    table: dict[str, dict[str, int]]
     by_record: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
+    def table(self) -> dict[str, dict[str, int]]:
+        """``table[true][called]``: window counts over :data:`LABELS`."""
+        table = {t: {c: 0 for c in LABELS} for t in LABELS}
+        for record in self.by_record.values():
+            for called, n in record["calls"].items():
+                table[record["condition"]][called] += n
+        return table
+
+    @property
+    def windows(self) -> int:
+        return sum(sum(record["calls"].values()) for record in self.by_record.values())
+
+    @property
     def scored(self) -> int:
-        return sum(sum(self.table[t].values()) for t in SCORED_LABELS)
+        table = self.table
+        return sum(sum(table[t].values()) for t in SCORED_LABELS)
 
     @property
     def right(self) -> int:
-        return sum(self.table[t][t] for t in SCORED_LABELS)
+        table = self.table
+        return sum(table[t][t] for t in SCORED_LABELS)
 
     @property
     def accuracy(self) -> float:
@@ -238,21 +251,17 @@ def call_folder(model: Any, folder: Path, duration_s: float, exclude: Iterable[s
                 ) -> FolderResult:
     """Call every window of the folder's tested records with ``model``."""
     recs = tested_records(folder, exclude)
-    table = {t: {c: 0 for c in LABELS} for t in LABELS}
     by_record: dict[str, dict[str, Any]] = {}
-    count = 0
     for r in recs:
         rows = np.array([window_features(w, r.bearing, r.rpm)
                          for w in windows(r.samples(), r.fs_hz, duration_s)])
-        if not len(rows) or r.condition not in table:
+        if not len(rows) or r.condition not in LABELS:
             continue
         calls = {c: 0 for c in LABELS}
         for called in model.predict(rows):
-            table[r.condition][str(called)] += 1
             calls[str(called)] += 1
         by_record[r.record] = {"condition": r.condition, "calls": calls}
-        count += len(rows)
-    return FolderResult(folder.name, len(recs), count, table, by_record)
+    return FolderResult(folder.name, len(recs), by_record)
 
 
 def table_lines(result: FolderResult) -> list[str]:
@@ -260,8 +269,9 @@ def table_lines(result: FolderResult) -> list[str]:
     width = 8
     head = "true / called"
     lines = [f"{head:<14}" + "".join(f"{c:>{width}}" for c in LABELS)]
+    table = result.table
     for t in LABELS:
-        lines.append(f"{t:<14}" + "".join(f"{result.table[t][c]:>{width}}" for c in LABELS))
+        lines.append(f"{t:<14}" + "".join(f"{table[t][c]:>{width}}" for c in LABELS))
     lines.append(f"accuracy ({', '.join(SCORED_LABELS)}): {result.accuracy:.4f} "
                  f"({result.right} of {result.scored} windows; ball reported, no target)")
     missed = [f"{name} ({c['condition']}: " + ", ".join(f"{n} {call}" for call, n in
