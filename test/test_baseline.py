@@ -104,6 +104,16 @@ def test_a_baseline_that_cannot_be_one_is_refused_in_one_line(clearance, error) 
         judge(rig_record("outer", 12.5, 31), baseline_clearance_um=clearance)
 
 
+def test_a_ball_fault_gets_an_honest_clearance() -> None:
+    """Ball faults have banks like the races (``BANKED_CONDITIONS``): a ball record of this rig
+    off the model (gain, housing damping) is judged with an interval that holds its clearance
+    (the model's own records: a self-consistency check)."""
+    report = judge(rig_record("ball", 47.5, 33))
+    assert report.fault == "ball", report.reasons
+    assert report.clearance_um_low <= 47.5 <= report.clearance_um_high, report
+    assert report.clearance_um_high - report.clearance_um_low < 150.0  # it says something
+
+
 def test_a_ball_fault_cannot_be_a_baseline() -> None:
     report = judge(rig_record("outer", 12.5, 31))
     ball = replace(report, fault="ball")

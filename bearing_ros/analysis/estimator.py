@@ -51,7 +51,7 @@ from ..physics.model import Operating, Structure
 from .diagnostics import Analysis, analyze
 from .diagnostics_config import DiagnosticsConfig
 from .health_rules import health_level, iso_class
-from .calibration import (Baseline, Calibrator, Judgement, Mixture,
+from .calibration import (BANKED_CONDITIONS, Baseline, Calibrator, Judgement, Mixture,
                           OperatingPoint, baseline_from, draws_key, indicator_vector,
                           record_windows)
 
@@ -68,9 +68,12 @@ HEALTHY_FIT_LIMIT = FIT_LIMIT
 POOR_FIT = 2.0
 """Reduced cost above which the report notes that the model explains the window poorly."""
 
-CONDITION_OF_FAULT = {"none": "normal", "outer": "outer", "inner": "inner"}
+CONDITION_OF_FAULT = {"none": "normal", **{c: c for c in BANKED_CONDITIONS if c != "normal"}}
 """The fault calls the model has banks for, and those banks' condition (a clearance is
-estimated, and a baseline may be taken, only for these)."""
+estimated only for these)."""
+BASELINE_FAULTS = ("none", "outer", "inner")
+"""The calls a baseline may be taken at: healthy or a race fault (what the carry bench
+measured; a ball fault's baseline is not)."""
 
 REPORT_FIELDS: tuple[str, ...] = ("fault", "fault_confidence", "clearance_um", "clearance_um_low",
                                   "clearance_um_high", "iso_class", "health", "features",
@@ -131,7 +134,7 @@ class HealthReport:
         fault: none / outer / inner / ball / unknown.
         fault_confidence: 0-1.
         clearance_um, clearance_um_low, clearance_um_high: estimate and interval, um (NaN when no
-            model covers the fault: ball, unknown).
+            model covers the fault: unknown).
         iso_class: the classes the clearance interval reaches
             (:func:`~bearing_ros.analysis.health_rules.iso_class`), e.g. ``CN/C3``, ``C3 to C5``,
             ``beyond C5``, ``unknown``.
@@ -313,12 +316,12 @@ def fit_baseline(report: HealthReport, features: Mapping[str, float] | np.ndarra
     ``report`` is the window's own assessment (its fault call picks the condition).
 
     Raises:
-        ValueError: a baseline whose fault the model does not describe (ball, unknown, no
+        ValueError: a baseline that is neither healthy nor a race fault (ball, unknown, no
             model), a clearance outside the calibrated range, or a baseline no draw explains at
             its clearance (reduced cost beyond :data:`FIT_LIMIT`), in one line.
     """
     condition = CONDITION_OF_FAULT.get(report.fault)
-    if condition is None or not report.weights:
+    if report.fault not in BASELINE_FAULTS or not report.weights:
         raise ValueError(f"a baseline must be healthy or have a race fault the model describes; "
                          f"this one was judged {report.fault} "
                          f"({'; '.join(report.reasons) or 'no model fit'})")

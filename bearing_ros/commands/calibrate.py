@@ -3,7 +3,8 @@
 
 A progress bar (records, records/s, ETA) on a terminal, a line per node otherwise, on stderr; an
 interrupted build keeps the nodes it finished (``SURFACE.parts/``) and the same command makes the
-rest. The paper's rig over its whole operating range (63 nodes, about 45 CPU min)::
+rest. The paper's rig over its whole operating range (84 nodes: 7 speeds x 3 loads x normal,
+outer, inner and ball; about 60 CPU min)::
 
     bearing-ros calibrate --rpm 900:1800 --load-n 800:3200 -o surface_6206.npz
 
@@ -31,8 +32,8 @@ LOAD_RATIO = 2.0
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="calibration surface over speed x load, on Dask (about "
-                                         "40 CPU s per node; the paper's rig's range, 63 nodes, "
-                                         "about 45 CPU min)")
+                                         "40 CPU s per node; the paper's rig's range, 84 nodes, "
+                                         "about 60 CPU min)")
     p.add_argument("rig", nargs="?", type=Path, metavar="RIG.yaml",
                    help="the rig's structure file (default: the paper's rig)")
     p.add_argument("--rpm", required=True, metavar="A:B",

@@ -55,11 +55,12 @@ from .baseline import Baseline, baseline_from, draws_key
 from .calibrator import CalibrationProgress, Calibrator, open_calibrator
 from .key import CURVE_MODULES, calibration_key, source_files, source_hash
 from .prior import PRIOR, Coordinate
-from .settings import CLEARANCE_INDICATORS, EXACT_RIG, CalibrationSettings, OperatingPoint
+from .settings import (BANKED_CONDITIONS, CLEARANCE_INDICATORS, EXACT_RIG, CalibrationSettings,
+                       OperatingPoint)
 from .surface import Surface, SurfaceError
 
-__all__ = ["CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "PRIOR", "Bank", "Baseline",
-           "CalibrationProgress", "CalibrationSettings", "Calibrator", "Coordinate", "Judgement",
-           "Mixture", "OperatingPoint", "Surface", "SurfaceError", "baseline_from",
-           "calibration_key", "draws_key", "indicator_vector", "open_calibrator",
+__all__ = ["BANKED_CONDITIONS", "CLEARANCE_INDICATORS", "CURVE_MODULES", "EXACT_RIG", "PRIOR",
+           "Bank", "Baseline", "CalibrationProgress", "CalibrationSettings", "Calibrator",
+           "Coordinate", "Judgement", "Mixture", "OperatingPoint", "Surface", "SurfaceError",
+           "baseline_from", "calibration_key", "draws_key", "indicator_vector", "open_calibrator",
            "record_windows", "source_files", "source_hash", "window_indicators"]

@@ -32,10 +32,10 @@ from ...physics.model import Operating
 from ...physics.version import MODEL_VERSION
 from .bank import Bank, simulate_node
 from .key import source_hash
-from .settings import CalibrationSettings, OperatingPoint
+from .settings import BANKED_CONDITIONS, CalibrationSettings, OperatingPoint
 from .surface import SURFACE_FORMAT, Surface, point_signature, settings_signature
 
-CONDITIONS: tuple[str, ...] = ("normal", "outer", "inner")
+CONDITIONS: tuple[str, ...] = BANKED_CONDITIONS
 """The conditions a surface holds by default (those the estimator gives a clearance for)."""
 TASKS_PER_THREAD = 2
 

@@ -19,6 +19,12 @@ from ...physics.model import Operating, Structure
 from ..diagnostics_config import DiagnosticsConfig
 from .prior import DRAW_SEED, DRAWS, PRIOR, Coordinate, draw_rigs
 
+BANKED_CONDITIONS: tuple[str, ...] = ("normal", "outer", "inner", "ball")
+"""The conditions the calibration makes banks for: a window called one of them gets a clearance
+(the estimator), and a surface holds them by default (``bearing-ros calibrate``). Ball faults
+since 2026-12-24: on the carry bench's 96 ball cases carried from a healthy baseline, 96.9 %
+honest and 97.9 % answered (docs/monitor.md)."""
+
 CLEARANCE_INDICATORS: tuple[str, ...] = ("rms", "kurtosis", "crest_factor", "entropy",
                                          "centroid_hz")
 """Indicators the clearance estimate inverts (``rms`` enters as ``log(rms)``).
