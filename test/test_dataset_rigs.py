@@ -5,6 +5,9 @@ realism, computed here on its own; the same spec gives the same bytes."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -162,3 +165,54 @@ def test_both_spall_profiles_are_drawn_and_each_record_is_its_model(tmp_path: Pa
         b = simulate(record_model(bearing, row["condition"], row, profile=other), 0.2, 12000,
                      settle_s=0.05)
         assert not np.allclose(a, b)  # the profile acts
+
+
+WARMED = """
+import json, sys
+from pathlib import Path
+import yaml
+from numba.core.dispatcher import Dispatcher
+from bearing_ros.dataset import engine
+from bearing_ros.dataset.plan import plan
+from bearing_ros.dataset.shard import indicator_rows, simulate_rows
+from bearing_ros.dataset.spec import parse_spec
+
+def loaded():
+    return {(name, key, str(sig)) for name, module in list(sys.modules.items())
+            if name.startswith("bearing_ros.") for key, obj in vars(module).items()
+            if isinstance(obj, Dispatcher) and obj.__module__ == name for sig in obj.signatures}
+
+data = json.loads(sys.argv[1])
+spec = parse_spec(data, yaml.safe_dump(data))
+settings = engine.settings_for(spec, "float32")
+engine.warm_up(engine.kernel_parts(settings), settings)
+before = loaded()
+the_plan = plan(spec)
+for k in range(len(the_plan.shards)):
+    task = engine.shard_task(the_plan, k, Path("/nonexistent"), settings)
+    indicator_rows(simulate_rows(task)[1].astype("float32"), task)
+print(json.dumps([len(before), sorted(map(list, loaded() - before))]))
+"""
+
+
+def test_the_workers_warm_up_loads_every_kernel_a_rig_shard_and_its_indicators_call() -> None:
+    """A worker's warm-up for a spec on a rig with realism (:func:`~bearing_ros.dataset.engine.
+    kernel_parts`: the rig variant too) and indicators (the analysis on a synthetic record)
+    leaves nothing for its first shard to load from numba's cache (or compile, which may round
+    differently: :mod:`bearing_ros.physics.warm`), in a fresh process."""
+    spec = spec_from(BASE, indicators=True, duration_s=0.5)
+    settings = engine.settings_for(spec, "float32")
+    assert engine.kernel_parts(settings) == ("lockstep", "lone", "rig")
+    plain = engine.settings_for(spec_from(BASE, rig="paper", mode_freq_scale=None,
+                                          mode_zeta_scale=None, daq_noise_scale=None,
+                                          tone_scale=None), "float32")
+    assert engine.kernel_parts(plain) == ("lockstep", "lone")
+    names = {engine.WarmKernels(engine.kernel_parts(settings), settings).name,
+             engine.WarmKernels(engine.kernel_parts(settings)).name, engine.WarmKernels().name}
+    assert len(names) == 3  # a worker warmed for one run warms again for another's parts
+    data = {**BASE, "indicators": True, "duration_s": 0.5}
+    done = subprocess.run([sys.executable, "-c", WARMED, json.dumps(data)], cwd=REPO,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    count, new = json.loads(done.stdout.strip().splitlines()[-1])
+    assert count > 0 and new == []

@@ -13,8 +13,10 @@ At most a few tasks per worker thread are in flight (:data:`TASKS_PER_THREAD`), 
 and scheduler's memory does not grow with the number of records, and a worker holds one shard at
 a time. A failing task is retried (``retries``), then reported by record id once every other shard
 is done; finished shards stay on disk for ``resume``. Workers load the compiled kernels from
-numba's cache when they join (:class:`WarmKernels`), so that every worker, and a resumed run's,
-runs the same machine code and a record is the same bytes whichever made it.
+numba's cache when they join (:class:`WarmKernels`: the rig variant too for a spec whose rigs
+have sources or a chain), so that every worker, and a resumed run's, runs the same machine code
+and a record is the same bytes whichever made it; with indicators, they run the analysis once on
+a synthetic record then too, so that its kernels load at start-up, not in a worker's first shard.
 """
 
 from __future__ import annotations
@@ -30,10 +32,11 @@ from typing import Any, Callable, Iterator
 import numpy as np
 from distributed import WorkerPlugin
 
-from ..physics.warm import cache_kernels
+from ..physics.warm import PAPER_RIG, PARTS, cache_kernels, exercise
 from . import layout
 from .layout import DatasetError
 from .plan import Plan, plan
+from .rigs import realism_on
 from .shard import Settings, ShardTask, code_hash, run_shard
 from .spec import Spec, check_dtype
 
@@ -43,24 +46,60 @@ DEFAULT_RETRIES = 2
 CONNECT_TIMEOUT_S = 10.0
 
 
-def warm_up() -> None:
-    """Load the kernels from numba's cache (compiled there first if need be, see
-    :func:`~bearing_ros.physics.warm.cache_kernels`) and the analysis, once."""
-    from ..analysis import diagnostics  # noqa: F401 - SciPy's FFT and signal modules
-    from ..physics.warm import PAPER_RIG, exercise
+def kernel_parts(settings: Settings) -> tuple[str, ...]:
+    """The kernel parts (:data:`~bearing_ros.physics.warm.PARTS`) a run's records call: the
+    paper rig's, and the rig variant where a rig has sources or a chain."""
+    return PARTS if any(realism_on(rig) for rig in settings.rigs) else PAPER_RIG
 
-    cache_kernels()
-    for part in PAPER_RIG:
+
+def warm_up(parts: tuple[str, ...] = PAPER_RIG, analysis: Settings | None = None) -> None:
+    """Load the kernels of ``parts`` from numba's cache (compiled there first if need be, see
+    :func:`~bearing_ros.physics.warm.cache_kernels`) and the analysis's modules; with
+    ``analysis`` (the run's settings), also run the indicators once on a synthetic one-second
+    record at its rate, of its bearing (:func:`warm_analysis`)."""
+    from ..analysis import diagnostics  # noqa: F401 - SciPy's FFT and signal modules
+
+    cache_kernels(parts)
+    for part in parts:
         exercise(part)
+    if analysis is not None:
+        warm_analysis(analysis)
+
+
+def warm_analysis(settings: Settings) -> None:
+    """The indicators of a synthetic record (white noise and impacts at the outer race's rate
+    ringing at 0.3 fs; 1 s at ``settings.fs_hz``, 1800 rpm, ``settings.bearing``), and pyarrow's
+    Parquet writer imported: the analysis's compiled kernels (cached by numba, the same bits
+    compiled or loaded) load here once, not in a worker's first shard."""
+    import pyarrow.parquet  # noqa: F401 - what the first shard would import
+
+    from ..analysis.diagnostics import analyze
+    from ..physics.bearing import fault_frequencies, get_bearing
+
+    bearing, fs, rpm = get_bearing(settings.bearing), settings.fs_hz, 1800.0
+    n = int(round(fs))
+    impacts = np.zeros(n)
+    impacts[(np.arange(0.0, 1.0, 1.0 / fault_frequencies(bearing, rpm).bpfo_hz) * fs)
+            .astype(int)] = 1.0
+    t = np.arange(int(0.005 * fs)) / fs
+    ring = np.exp(-600.0 * t) * np.sin(2 * np.pi * 0.3 * fs * t)
+    x = np.convolve(impacts, ring)[:n] + 0.1 * np.random.default_rng(0).standard_normal(n)
+    analyze(x, fs, bearing, rpm)
 
 
 class WarmKernels(WorkerPlugin):
-    """Worker plugin: :func:`warm_up` on every worker when it joins."""
+    """Worker plugin: :func:`warm_up` of ``parts`` (and the analysis, with ``analysis``) on
+    every worker when it joins; one name per ``parts`` and analysis or none, so that a worker
+    that warmed the paper rig's parts for one run warms the rig variant for the next."""
 
-    name = "bearing-ros-warm-kernels"
+    def __init__(self, parts: tuple[str, ...] = PAPER_RIG,
+                 analysis: Settings | None = None) -> None:
+        self.parts, self.analysis = parts, analysis
+        self.name = "-".join(("bearing-ros-warm-kernels", *parts)) + \
+            (f"-analysis-{analysis.bearing}-{analysis.fs_hz:g}" if analysis else "")
 
     def setup(self, worker: Any) -> None:
-        warm_up()
+        warm_up(self.parts, self.analysis)
 
 
 @dataclass
@@ -206,7 +245,7 @@ def build(spec: Spec, out_dir: str | Path, *, client: Any = None, scheduler: str
     settings = settings_for(spec, dtype)
     the_plan = plan(spec)
     existing = layout.prepare(out_dir, the_plan, settings, resume)
-    cache_kernels()  # here once, rather than by every local worker at once
+    cache_kernels(kernel_parts(settings))  # here once, not by every local worker at once
     layout.start(out_dir, spec)
     pending = [k for k in range(len(the_plan.shards)) if k not in existing.verified]
     result = BuildResult(out_dir, len(the_plan), len(the_plan.shards), 0, 0, existing.redo,
@@ -229,7 +268,8 @@ def _run(client: Any, the_plan: Plan, pending: list[int], out_dir: Path, setting
          digests: dict[int, str]) -> None:
     from distributed import as_completed
 
-    client.register_plugin(WarmKernels())
+    client.register_plugin(WarmKernels(kernel_parts(settings),
+                                       settings if settings.indicators else None))
     threads = client.nthreads()
     result.workers, result.threads = len(threads), sum(threads.values())
     run_id = uuid.uuid4().hex[:8]
