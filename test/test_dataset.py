@@ -553,6 +553,30 @@ def test_readme_pytorch_recipe_runs(reference: Path) -> None:
 
 
 
+def _allocation_faults() -> tuple[str | None, int]:
+    """A worker's MALLOC_TRIM_THRESHOLD_ and its minor page faults over ten rounds of two
+    arrays of the size of a one-second record's (200 kB), once a first round has been freed."""
+    import resource
+
+    2.0 * np.ones(25_600)
+    before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt
+    for _ in range(10):
+        2.0 * np.ones(25_600)
+    return (os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before)
+
+
+def test_local_workers_keep_the_allocator_default(monkeypatch) -> None:
+    """Dask's nannies would set MALLOC_TRIM_THRESHOLD_, fixing glibc's mmap threshold: every
+    record-sized array mapped afresh, its pages faulting in again (the indicators at 1.7 times
+    the CPU). The local workers reuse freed memory: under 400 page faults over twenty arrays of
+    49 pages each (0 measured here), not the 1,020 of a worker with the nanny's setting."""
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with engine.connect(workers=1) as c:
+        (trim, faults), = c.run(_allocation_faults).values()
+    assert trim is None and faults < 400, (trim, faults)
+
+
 def test_integrator_on_all_cores_gives_the_same_records() -> None:
     """The benchmark's other arrangement (a shard's blocks in one batch call, spread over the
     cores) simulates the same samples."""

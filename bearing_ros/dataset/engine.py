@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
+import dask
 import numpy as np
 from distributed import WorkerPlugin
 
@@ -44,6 +45,9 @@ TASKS_PER_THREAD = 2
 """Tasks in flight per worker thread (one running, one queued)."""
 DEFAULT_RETRIES = 2
 CONNECT_TIMEOUT_S = 10.0
+NANNY_UNSET = ("MALLOC_TRIM_THRESHOLD_",)
+"""Variables of Dask's ``distributed.nanny.pre-spawn-environ`` the local workers do without
+(:func:`connect`)."""
 
 
 def kernel_parts(settings: Settings) -> tuple[str, ...]:
@@ -165,6 +169,12 @@ def connect(scheduler: str | None = None, workers: int | None = None) -> Iterato
     """A Dask client: of the scheduler at ``scheduler``, or of a local cluster of ``workers``
     single-threaded worker processes (default: one per usable core).
 
+    The local workers keep glibc's own allocator settings: Dask's nannies otherwise set
+    ``MALLOC_TRIM_THRESHOLD_`` (:data:`NANNY_UNSET`), which also fixes glibc's mmap threshold at
+    128 KiB, so that every array of a record (200 kB per second at 25.6 kHz) is mapped afresh and
+    unmapped when freed: its pages fault in again each time, and the indicators took 1.7 times the
+    CPU of the same analysis in a plain process (same results; measured in docs/benchmarks.md).
+
     Raises:
         DatasetError: when the scheduler cannot be reached, or for ``workers`` < 1.
     """
@@ -189,8 +199,10 @@ def connect(scheduler: str | None = None, workers: int | None = None) -> Iterato
     n = usable_cores() if workers is None else workers
     if n < 1:
         raise DatasetError(f"--workers must be at least 1, got {n}")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    unset = {f"distributed.nanny.pre-spawn-environ.{name}": None for name in NANNY_UNSET}
+    with dask.config.set(unset), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 
