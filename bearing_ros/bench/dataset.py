@@ -2,8 +2,11 @@
 
 The records: ``records`` one-second records at 25.6 kHz, conditions in turn, speeds from a fixed
 set (:data:`SPEEDS`, so lock-step groups form), load, clearance, noise and sensor gain drawn
-(:func:`bench_spec`). Measured side by side, in ``ROUNDS`` interleaved rounds (median taken),
-after an untimed warm-up run on each cluster:
+(:func:`bench_spec`), in shards of 64 records or fewer so that every worker has
+``TASKS_PER_THREAD`` of them (:func:`shard_records`: 16 records at 64 records on two cores).
+Measured side by side, in ``ROUNDS`` interleaved rounds (median taken), after untimed warm-up
+runs on each cluster (on the CWRU rig too, so that the workers' warm-up of its kernels,
+:class:`~bearing_ros.dataset.engine.WarmKernels`, is not in a timed run):
 
 - ``bare``: :func:`~bearing_ros.physics.batch.simulate_batch` on the same records' models in one
   call, all cores, in this process: the integrator alone (no noise, indicators or files);
@@ -24,10 +27,11 @@ after an untimed warm-up run on each cluster:
 Rates are records per second of wall time of the whole call (planning, manifest and card
 included; cluster start-up not). ``dask_share_*``: where the ``dask`` run's worker time went
 (simulating, indicators, writing; and the share of worker-thread time outside any task),
-``*_cpu_ms_per_record`` the CPU time per record (the workers', or this process's for ``bare``)
-and ``*_cpu_share_of_wall`` the share of their task time the workers had a core (below 1: other
-processes had it). ``cpu_bound_*``: what the CPU times give with the cores to themselves (cores
-x share of worker time in tasks / CPU time per record; the bare integrator's threads taken as
+``*_cpu_ms_per_record`` the CPU time per record (the workers', or this process's for ``bare``),
+``*_cpu_share_of_wall`` the share of their task time the workers had a core (below 1: other
+processes had it) and ``*_share_outside_tasks`` the share of worker-thread time outside any
+task. ``cpu_bound_*``: what the CPU times give with the cores to themselves (cores x the run's
+own share of worker time in tasks / CPU time per record; the bare integrator's threads taken as
 perfect), and ``scaling_cpu_bound`` the same for two workers over one, beside the measured
 ``scaling``: on a shared machine the wall-clock figures measure the neighbours too.
 Memory (``memory_records``, 0 to skip): the peak resident set of the workers of a fresh
@@ -49,7 +53,7 @@ from typing import Any, Callable
 
 import yaml
 
-from ..dataset.engine import build, connect
+from ..dataset.engine import TASKS_PER_THREAD, build, connect
 from ..dataset.plan import plan
 from ..dataset.shard import record_model, run_shard
 from ..dataset.spec import QUANTITIES, Spec, parse_spec
@@ -67,6 +71,13 @@ RIG_CHANGES: dict[str, Any] = {"rig": "cwru_drive_end", "bearing": "6205",
 drawn."""
 RIG_TARGET = 0.4
 """Issue 23: a dataset on rig files at least this share of the bare integrator's records/s."""
+
+
+def shard_records(records: int, cores: int) -> int:
+    """The benchmark's shard size: 64 records, fewer (a multiple of 16, at least 16) where
+    ``records`` would not give every one of ``cores`` workers :data:`~bearing_ros.dataset.engine.
+    TASKS_PER_THREAD` shards (one shard of 64 records keeps one worker busy, the other idle)."""
+    return max(16, min(64, records // (TASKS_PER_THREAD * cores) // 16 * 16))
 
 
 def bench_spec(records: int, **changes: Any) -> Spec:
@@ -143,12 +154,14 @@ def measure(records: int = 256, memory_records: int = 100_000) -> dict[str, Any]
     from ..physics.batch import usable_cores
 
     cores = usable_cores()
-    full, plain = bench_spec(records), bench_spec(records, indicators=False)
-    rigged = bench_spec(records, **RIG_CHANGES)
-    rigged_plain = bench_spec(records, indicators=False, **RIG_CHANGES)
+    shards = {"shard_records": shard_records(records, cores)}
+    full, plain = bench_spec(records, **shards), bench_spec(records, indicators=False, **shards)
+    rigged = bench_spec(records, **shards, **RIG_CHANGES)
+    rigged_plain = bench_spec(records, indicators=False, **shards, **RIG_CHANGES)
     together = functools.partial(run_shard, together=True)
     result: dict[str, Any] = {"records": records, "duration_s": full.duration_s,
                               "fs_hz": full.fs_hz, "cores": cores,
+                              "shard_records": full.shard_records,
                               "load_before": os.getloadavg()[0]}
     rates: dict[str, list[float]] = {}
     splits: dict[str, dict[str, list[float]]] = {
@@ -170,6 +183,7 @@ def measure(records: int = 256, memory_records: int = 100_000) -> dict[str, Any]
         warm = bench_spec(16, duration_s=0.25)
         _engine(warm, many)
         _engine(warm, one)
+        _engine(bench_spec(16, duration_s=0.25, **RIG_CHANGES), many)
         for _ in range(ROUNDS):
             for name, run in runs.items():
                 rates.setdefault(name, []).append(run())
@@ -177,23 +191,21 @@ def measure(records: int = 256, memory_records: int = 100_000) -> dict[str, Any]
         result[f"{name}_records_per_s"] = statistics.median(values)
     for run, split in splits.items():
         for name, values in split.items():
-            if run == "dask" or name.startswith("cpu"):
+            if run == "dask" or name.startswith("cpu") or name == "share_outside_tasks":
                 result[f"{run}_{name}"] = statistics.median(values)
     # with the cores to itself: cores x share of worker time in tasks / CPU time per record
     # (the bare integrator: cores / its CPU time per record, taking its threads as perfect)
     cpu = {run: result[f"{run}_cpu_ms_per_record"] / 1e3 for run in splits}
-    busy = 1 - result["dask_share_outside_tasks"]
+    busy = {run: 1 - result[f"{run}_share_outside_tasks"] for run in splits if run != "bare"}
     result["cpu_bound_bare_records_per_s"] = cores / cpu["bare"]
-    result["cpu_bound_dask_records_per_s"] = cores * busy / cpu["dask"]
-    result["cpu_bound_dask_no_indicators_records_per_s"] = cores * busy / \
-        cpu["dask_no_indicators"]
-    result["scaling_cpu_bound"] = cores * busy * cpu["one_worker"] / cpu["dask"]
+    for run in ("dask", "dask_no_indicators", "dask_rig", "dask_rig_no_indicators"):
+        result[f"cpu_bound_{run}_records_per_s"] = cores * busy[run] / cpu[run]
+    result["scaling_cpu_bound"] = cores * busy["dask"] * cpu["one_worker"] / cpu["dask"]
     bare = result["bare_records_per_s"]
     result["dask_vs_bare"] = result["dask_records_per_s"] / bare
     result["dask_no_indicators_vs_bare"] = result["dask_no_indicators_records_per_s"] / bare
     for run in ("dask_rig", "dask_rig_no_indicators"):
         result[f"{run}_vs_bare"] = result[f"{run}_records_per_s"] / bare
-        result[f"cpu_bound_{run}_records_per_s"] = cores * busy / cpu[run]
     result["rig_target_met"] = max(result["dask_rig_vs_bare"],
                                    result["dask_rig_no_indicators_vs_bare"]) >= RIG_TARGET
     result["rig_target_met_cpu_bound"] = max(
