@@ -2,7 +2,7 @@
 holds a calibration surface (``surface_file``, built here by ``bearing-ros calibrate`` over the
 two loads) and its calibration cache is empty; ``param set /simulator load_n 2400`` (from 1600)
 is judged from the surface, so the next clearance estimate comes within two windows of the
-change, on the new load, with an interval that holds the simulator's clearance (the model's
+change, on the new load, and every interval after it holds the simulator's clearance (the model's
 records: a check of the wiring and of honesty at a second load, not of accuracy on a real rig).
 """
 
@@ -44,7 +44,7 @@ def test_a_load_change_is_estimated_within_two_windows_and_honestly(tmp_path,
                                                                      surface) -> None:
     use_domain()
     name = status_name("/monitor")
-    updates: list[tuple[float, dict[str, str]]] = []  # (arrival, values)
+    updates: list[tuple[float, dict[str, str], str]] = []  # (arrival, values, message)
     statuses: list[str] = []
     metas: list[StreamMeta] = []
 
@@ -55,7 +55,7 @@ def test_a_load_change_is_estimated_within_two_windows_and_honestly(tmp_path,
             values = {kv.key: kv.value for kv in s.values}
             statuses.append(values.get("stale_reason", "update"))
             if s.level != DiagnosticStatus.STALE and "start_sample" in values:
-                updates.append((time.monotonic(), values))
+                updates.append((time.monotonic(), values, s.message))
 
     with Probe("load_probe") as probe, NodeSet(tmp_path) as nodes:
         probe.node.create_subscription(DiagnosticArray, "/diagnostics", on_diag,
@@ -79,19 +79,26 @@ def test_a_load_change_is_estimated_within_two_windows_and_honestly(tmp_path,
         meta = next(m for m in metas if m.operating["load_n"] == CHANGED_N)
         seen = time.monotonic()
 
-        def first_after() -> dict[str, str] | None:
-            return next((v for _, v in updates
-                         if float(v["start_sample"]) >= meta.first_sample), None)
+        def after() -> list[tuple[float, dict[str, str], str]]:
+            return [u for u in updates if float(u[1]["start_sample"]) >= meta.first_sample]
 
-        probe.spin_until(lambda: first_after() is not None, 30, "a window after the change")
-        arrival = next(t for t, v in updates if v is first_after())
-    after = first_after()
+        def estimated() -> tuple[float, dict[str, str], str] | None:
+            return next((u for u in after() if math.isfinite(float(u[1]["clearance_um"]))),
+                        None)
+
+        probe.spin_until(lambda: estimated() is not None, 30, "an estimate after the change")
     assert "calibrating" not in statuses
-    # the first window wholly after the change starts on the next hop and is judged as soon as
-    # it is full: within two windows of stream time (the simulator runs in real time)
-    assert float(after["start_sample"]) - meta.first_sample < WINDOW_S * meta.fs_hz
-    assert arrival - seen < 2 * WINDOW_S + 1.0, arrival - seen
-    assert float(after["load_n"]) == CHANGED_N
-    low, high = float(after["clearance_um_low"]), float(after["clearance_um_high"])
-    assert math.isfinite(float(after["clearance_um"])), after
-    assert low <= CLEARANCE_UM <= high, (low, after["clearance_um"], high)
+    arrival, first, _ = estimated()
+    shown = [(u[1]["start_sample"], u[1]["clearance_um"], u[2]) for u in after()]
+    # the first estimate on a window wholly after the change: a window that starts within one
+    # window of it (the one straight after may hold the simulator's transient to the new load
+    # and get none), judged as soon as it is full, within two windows of the change (the
+    # simulator runs in real time)
+    assert float(first["start_sample"]) - meta.first_sample < WINDOW_S * meta.fs_hz, shown
+    assert arrival - seen < 2 * WINDOW_S + 1.0, (arrival - seen, shown)
+    for _, values, _ in after():  # every window after the change: the new load, and honest
+        assert float(values["load_n"]) == CHANGED_N
+        if math.isfinite(float(values["clearance_um"])):
+            low, high = float(values["clearance_um_low"]), float(values["clearance_um_high"])
+            assert low <= CLEARANCE_UM <= high, (low, values["clearance_um"], high)
+    print("first estimate after the change:", arrival - seen, "s;", shown)
