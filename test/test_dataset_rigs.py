@@ -195,6 +195,7 @@ print(json.dumps([len(before), sorted(map(list, loaded() - before))]))
 """
 
 
+@pytest.mark.slow  # a fresh process warms up and runs a rig shard (the default tier is at 3 min)
 def test_the_workers_warm_up_loads_every_kernel_a_rig_shard_and_its_indicators_call() -> None:
     """A worker's warm-up for a spec on a rig with realism (:func:`~bearing_ros.dataset.engine.
     kernel_parts`: the rig variant too) and indicators (the analysis on a synthetic record)

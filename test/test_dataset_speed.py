@@ -82,6 +82,7 @@ def built(tmp_path_factory, client) -> Path:
     return out
 
 
+@pytest.mark.slow  # a dataset built on Dask (about 12 s; the default tier is at 3 min)
 def test_a_record_is_the_model_on_its_own_speed_profile(built: Path) -> None:
     ds = bd.open(built)
     rows = ds.manifest.to_pylist()
@@ -104,6 +105,7 @@ def test_a_record_is_the_model_on_its_own_speed_profile(built: Path) -> None:
             assert not np.allclose(steady, a)  # the speed moves
 
 
+@pytest.mark.slow  # a dataset built on Dask (about 12 s; the default tier is at 3 min)
 def test_indicators_and_training_features_take_the_records_speed(built: Path) -> None:
     ds = bd.open(built)
     table = ds.indicators().to_pylist()
