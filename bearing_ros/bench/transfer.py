@@ -51,7 +51,7 @@ import numpy as np
 
 from ..analysis.diagnostics import analyze
 from ..analysis.lines import line_names
-from ..dataset.shard import record_rpm
+from ..dataset.shard import speed_channel
 from ..io.labelled import LabelledRecord, read_folder
 from ..physics.bearing import Bearing
 from ..physics.model import CONDITIONS
@@ -163,8 +163,7 @@ def training_set(dataset: Any, bearing: Bearing) -> Training:
     channel)."""
     manifest = dataset.manifest
     rpm = manifest.column("rpm").to_numpy()
-    ratio = manifest.column("rpm_end_ratio").to_numpy() \
-        if "rpm_end_ratio" in manifest.column_names else np.ones(len(rpm))
+    ratio = dataset.rpm_end_ratios()
     fs_hz = float(manifest.column("fs_hz").to_numpy()[0])
     duration = float(manifest.column("duration_s").to_numpy()[0])
     condition = manifest.column("condition").to_numpy(zero_copy_only=False).astype(str)
@@ -172,10 +171,8 @@ def training_set(dataset: Any, bearing: Bearing) -> Training:
     for name in dataset.shards():
         ids, signals = dataset.shard_signals(name)
         for r, s in zip(ids, signals):
-            speed = None if ratio[r] == 1.0 else \
-                record_rpm(rpm[r], ratio[r], duration, ANALYSIS_FS_HZ) / 60.0
             rows[r] = window_features(windows(s[1], fs_hz, duration)[0], bearing, float(rpm[r]),
-                                      speed)
+                                      speed_channel(rpm[r], ratio[r], duration, ANALYSIS_FS_HZ))
     rigs: dict[str, int] = {}
     if "rig" in manifest.column_names:
         for name in manifest.column("rig").to_numpy(zero_copy_only=False).astype(str):

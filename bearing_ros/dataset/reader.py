@@ -137,9 +137,15 @@ class Dataset:
             raise DatasetError(f"record ids must lie in 0..{len(self) - 1}")
         row = {c: self.manifest.column(c)[record_id].as_py()
                for c in ("rpm", "duration_s", "fs_hz")}
-        ratio = self.manifest.column("rpm_end_ratio")[record_id].as_py() \
-            if "rpm_end_ratio" in self.manifest.column_names else 1.0
-        return record_rpm(row["rpm"], ratio, row["duration_s"], row["fs_hz"])
+        return record_rpm(row["rpm"], float(self.rpm_end_ratios()[record_id]),
+                          row["duration_s"], row["fs_hz"])
+
+    def rpm_end_ratios(self) -> np.ndarray:
+        """Every record's ``rpm_end_ratio`` (float64; all 1, steady, for a manifest made before
+        the column existed)."""
+        if "rpm_end_ratio" not in self.manifest.column_names:
+            return np.ones(len(self))
+        return self.manifest.column("rpm_end_ratio").to_numpy().astype(np.float64)
 
     def indicators(self) -> Any:
         """The manifest joined with every shard's indicator columns (no signals), ordered by

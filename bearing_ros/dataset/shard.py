@@ -167,6 +167,14 @@ def record_rpm(rpm: float, rpm_end_ratio: float, duration_s: float, fs_hz: float
     return np.full(t.size, float(rpm)) if profile is None else profile.rpm_at(t)
 
 
+def speed_channel(rpm: float, rpm_end_ratio: float, duration_s: float, fs_hz: float
+                  ) -> np.ndarray | None:
+    """What :func:`~bearing_ros.analysis.diagnostics.analyze` takes as ``shaft_hz`` for a record
+    (:func:`record_rpm` in rev/s) at ``fs_hz``; None for a steady record, judged at ``rpm``."""
+    return None if rpm_end_ratio == 1.0 else record_rpm(rpm, rpm_end_ratio, duration_s,
+                                                        fs_hz) / 60.0
+
+
 def add_sensor(a: np.ndarray, seed: int, sensor_gain: float, noise_rms: float) -> np.ndarray:
     """``sensor_gain * a`` plus the record's white noise of RMS ``noise_rms`` (m/s^2), (2, n):
     the rig's sensor (:func:`~bearing_ros.physics.rig.sensor_output`) with its noise stream."""
@@ -229,9 +237,8 @@ def indicator_rows(y: np.ndarray, task: ShardTask) -> dict[str, list]:
     config = DiagnosticsConfig()
     for k in range(y.shape[0]):
         rpm, ratio = float(task.values["rpm"][k]), float(task.values["rpm_end_ratio"][k])
-        shaft_hz = None if ratio == 1.0 else record_rpm(rpm, ratio, s.duration_s, s.fs_hz) / 60
         analysis = analyze(y[k].astype(np.float64), s.fs_hz, bearing, rpm, config,
-                           shaft_hz=shaft_hz)
+                           shaft_hz=speed_channel(rpm, ratio, s.duration_s, s.fs_hz))
         for name in feature_names():
             columns[name].append(float(analysis.features[name]))
         columns["fault_call"].append(analysis.decision.fault)
