@@ -151,35 +151,22 @@ def set_speeds(p: np.ndarray, omega_shaft: float) -> None:
     p[P_SLIP_CAGE] = omega_shaft * p[P_SLIP_RATIO]
 
 
-@nb.njit(cache=True, fastmath=True, nogil=True)
-def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
-                   p: np.ndarray, offsets: np.ndarray, slips: np.ndarray, slip_on: bool,
-                   speeds: np.ndarray, out: np.ndarray, rig: tuple | None) -> None:
-    """Fill out[:, j] with the sensor acceleration at successive fine steps, advancing the state.
-
-    Sample j is the acceleration of the state at the start of fine step j; the state then moves
-    on by h, split at the spall edges and (with slip) at the pass boundaries. With ``speeds``
-    (one shaft speed per step, rad/s: the step's mean speed, so that the angles at the ends of
-    the steps are the speed's exact integral) every step first sets the speeds from it, left in
-    ``p`` at the end; empty ``speeds``: the speeds of ``p`` throughout. ``rig`` None: the paper's
-    model; else the rig's surface in the deflections and the bearing force on the housing in
-    ``out[2:4]`` (:mod:`.surface`; ``out`` then has four rows).
-    """
+@nb.njit(cache=True, fastmath=True, inline="always")
+def _steps(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, p: np.ndarray,
+           offsets: np.ndarray, slips: np.ndarray, slip_on: bool, speeds: np.ndarray,
+           out: np.ndarray, table: np.ndarray | None, balls: np.ndarray | None,
+           aux: np.ndarray | None, y0: np.ndarray, tmp: np.ndarray, k: np.ndarray,
+           rot: np.ndarray, rot_full: np.ndarray, depths: np.ndarray) -> None:
+    """The fine steps of :func:`integrate_case` (its arguments; the rig's arrays apart, the
+    scratch arrays given)."""
     h = p[P_H]
     n_balls = offsets.shape[1]
     varying = speeds.shape[0] > 0
-    y0 = np.empty(N_STATE)
-    tmp = np.empty(N_STATE)
-    k = np.empty((STAGES, N_STATE))
-    rot = np.empty((STAGES, 2))
-    rot_full = np.empty((STAGES, 2))
-    depths = np.empty(STAGES)  # a geometric spall ball's drop at each stage (see _advance)
     omega_now = p[P_OMEGA_CAGE] + fstate[F_EPS] * p[P_SLIP_CAGE]
     stage_rotations(omega_now, h, rot_full)
     flags = istate[I_FLAGS]
     period = p[P_PERIOD]
     nearest_step = int(p[P_NEAREST_STEP])
-    table, balls, aux = rig_table(rig), rig_balls(rig), rig_aux(rig)  # once: no tuple reads after
     for j in range(out.shape[1]):
         out[0, j], out[1, j] = sensor_acceleration(y[2], y[3], y[4], y[5], y[8], y[9], y[10],
                                                    y[11], p[P_KR], p[P_CR], p[P_INV_MR])
@@ -224,3 +211,46 @@ def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
             flags = refresh_contact_flags(y, fstate, istate, p, offsets, balls, (h - left) / h)
         put_force(aux, out, j)
     istate[I_FLAGS] = flags
+
+
+@nb.njit(cache=True, fastmath=True, nogil=True)
+def integrate_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray,
+                   p: np.ndarray, offsets: np.ndarray, slips: np.ndarray, slip_on: bool,
+                   speeds: np.ndarray, out: np.ndarray, rig: tuple | None) -> None:
+    """Fill out[:, j] with the sensor acceleration at successive fine steps, advancing the state.
+
+    Sample j is the acceleration of the state at the start of fine step j; the state then moves
+    on by h, split at the spall edges and (with slip) at the pass boundaries. With ``speeds``
+    (one shaft speed per step, rad/s: the step's mean speed, so that the angles at the ends of
+    the steps are the speed's exact integral) every step first sets the speeds from it, left in
+    ``p`` at the end; empty ``speeds``: the speeds of ``p`` throughout. ``rig`` None: the paper's
+    model; else the rig's surface in the deflections and the bearing force on the housing in
+    ``out[2:4]`` (:mod:`.surface`; ``out`` then has four rows).
+    """
+    y0 = np.empty(N_STATE)
+    tmp = np.empty(N_STATE)
+    k = np.empty((STAGES, N_STATE))
+    rot = np.empty((STAGES, 2))
+    rot_full = np.empty((STAGES, 2))
+    depths = np.empty(STAGES)  # a geometric spall ball's drop at each stage (see _advance)
+    _steps(y, fstate, istate, p, offsets, slips, slip_on, speeds, out, rig_table(rig),
+           rig_balls(rig), rig_aux(rig), y0, tmp, k, rot, rot_full, depths)
+
+
+@nb.njit(cache=True, fastmath=True, nogil=True, _nrt=False)
+def integrate_rig_case(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, p: np.ndarray,
+                       offsets: np.ndarray, slips: np.ndarray, slip_on: bool,
+                       speeds: np.ndarray, out: np.ndarray, table: np.ndarray,
+                       balls: np.ndarray, aux: np.ndarray, y0: np.ndarray, tmp: np.ndarray,
+                       k: np.ndarray, rot: np.ndarray, rot_full: np.ndarray,
+                       depths: np.ndarray) -> None:
+    """:func:`integrate_case` with a rig (its tuple's arrays apart), compiled without numba's
+    reference counting (``_nrt=False``): inlined, the kernel's helpers took and released a
+    reference to each of their 13 array arguments at every fine step (26 atomic operations, about
+    a seventh of the kernel's CPU). Nothing here may allocate, so the caller gives the scratch
+    arrays (:func:`integrate_case` allocates: y0, tmp (N_STATE,), k (STAGES, N_STATE), rot and
+    rot_full (STAGES, 2), depths (STAGES,)). The plain kernel keeps its reference counts: without
+    them LLVM orders its fastmath arithmetic differently (1e-14 relative), and the paper's model
+    stays bit for bit what it was."""
+    _steps(y, fstate, istate, p, offsets, slips, slip_on, speeds, out, table, balls, aux, y0, tmp,
+           k, rot, rot_full, depths)

@@ -9,13 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import LOAD_ZONE_ANGLE, SPIN_ANGLE0, Model, static_equilibrium
+from ..model import LOAD_ZONE_ANGLE, N_STATE, SPIN_ANGLE0, Model, static_equilibrium
 from .block import LOCKSTEP_LANES, integrate_block
 from .params import (F_COS, F_EPS, F_PHASE, F_SIN, F_THETA_C, F_THETA_S, I_EPS_NEXT, I_EVENTS,
                      I_FLAGS, I_IN_SPALL, I_NEAREST, N_FSTATE, N_ISTATE, N_PARAMS, P_GEOMETRIC,
                      P_H, P_NEAREST_STEP, P_OMEGA_CAGE, P_OMEGA_REL, P_PERIOD, P_REL_RATIO,
                      ball_offsets, parameters)
-from .scalar import integrate_case, refresh_contact_flags, set_speeds
+from .rk import STAGES
+from .scalar import integrate_case, integrate_rig_case, refresh_contact_flags, set_speeds
 from .surface import A_BOUND, N_AUX, N_BALL_ROWS
 
 _NO_SPEEDS = np.empty(0)
@@ -155,8 +156,14 @@ def integrate(state: KernelState, slips: np.ndarray, slip_on: bool, out: np.ndar
     elif speeds.shape != (out.shape[1],):
         raise ValueError(f"speeds must hold one value per step ({out.shape[1]}), "
                          f"got shape {speeds.shape}")
-    integrate_case(state.y, state.fstate, state.istate, state.p, state.offsets, slips, slip_on,
-                   speeds, out, state.rig)
+    if state.rig is None:
+        integrate_case(state.y, state.fstate, state.istate, state.p, state.offsets, slips,
+                       slip_on, speeds, out, None)
+        return
+    integrate_rig_case(state.y, state.fstate, state.istate, state.p, state.offsets, slips,
+                       slip_on, speeds, out, *state.rig, np.empty(N_STATE), np.empty(N_STATE),
+                       np.empty((STAGES, N_STATE)), np.empty((STAGES, 2)),
+                       np.empty((STAGES, 2)), np.empty(STAGES))
 
 
 def rig_arrays(table: np.ndarray | None, n_balls: int) -> tuple:

@@ -116,7 +116,9 @@ def _is_none(rig) -> bool:
 def profile_at(table: np.ndarray, row: int, angle: float, scale: float) -> float:
     """Race profile of ``row`` at ``angle`` (rad, any value), m: linear interpolation between
     the table's points (``scale`` = nt / 2 pi)."""
-    angle -= _TWO_PI * math.floor(angle * (1.0 / _TWO_PI))
+    # np.floor, not math.floor: numba's math.floor returns an int, which cost a conversion to
+    # int64 and back per read (the same value, one dependent conversion pair less)
+    angle -= _TWO_PI * np.floor(angle * (1.0 / _TWO_PI))
     u = angle * scale
     nt = table.shape[1] - 1
     k = min(int(u), nt - 1)
