@@ -16,7 +16,7 @@ rpm: [600, 1800]
 load_n: [200, 2000]
 clearance_um: [0, 30]
 defect_width_mm: [0.15, 1.0]
-defect_profile: {choice: [step, geometric]}   # CWRU 0.763 -> 0.811 (seed 23), 0.728 -> 0.811 (24)
+defect_profile: {choice: [step, geometric]}   # CWRU 0.715 -> 0.772 (seed 23), 0.759 -> 0.825 (24)
 cage_slip: [0.0, 0.02]
 sensor_gain: [0.8, 1.25]
 mode_freq_scale: [0.8, 1.25]
