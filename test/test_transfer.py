@@ -131,7 +131,8 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys, chan
 
 
 @needs_sklearn
-def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys) -> None:
+def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(transfer, "TREES", 100)  # the wiring, not the figure: a smaller forest
     write_real_folder(tmp_path / "real")
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump(SPEC))
