@@ -135,6 +135,47 @@ def test_the_paper_rig_parts_leave_the_rig_variant_out_and_unknown_parts_are_ref
         warm.exercise("gpu")
 
 
+def test_a_stamped_cache_starts_no_children_until_a_file_changes(tmp_path, monkeypatch) -> None:
+    """cache_kernels starts its children (here a stand-in that exits at once) until a stamp says
+    the cache held the parts; then none, in any process, until one of numba's cache files or a
+    source file changes; with no disk cache, every time."""
+    from bearing_ros.physics import warm
+
+    started = []
+
+    def children(parts):
+        started.append(parts)
+        return [subprocess.Popen([sys.executable, "-c", "pass"], stderr=subprocess.PIPE,
+                                 text=True)]
+
+    def call(parts):  # as a new process would: cache_kernels remembers its calls in a process
+        warm.cache_kernels.cache_clear()
+        warm.cache_kernels(parts)
+
+    monkeypatch.setattr(warm, "kernel_processes", children)
+    monkeypatch.setenv("BEARING_ROS_CACHE", str(tmp_path / "cache"))
+    state = warm._cache_state()
+    assert state["cache"] and state["sources"]  # the session compiled the kernels (conftest)
+    call(("lone",))
+    call(("lone",))
+    call(("lockstep",))  # another part: its own stamp
+    assert started == [("lone",), ("lockstep",)]
+    assert json.loads((tmp_path / "cache" / "kernels" / "warm-lone.json").read_text()) == state
+    one = sorted(state["cache"])[0]
+    stat = os.stat(one)
+    os.utime(one, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))
+    try:
+        call(("lone",))  # a cache file rewritten: the children again
+    finally:
+        os.utime(one, ns=(stat.st_atime_ns, stat.st_mtime_ns))
+    assert started[-1] == ("lone",) and len(started) == 3
+    monkeypatch.setenv("BEARING_ROS_CACHE", "")
+    call(("lone",))
+    call(("lone",))
+    warm.cache_kernels.cache_clear()
+    assert len(started) == 5
+
+
 def test_sources_digest_follows_every_module(tmp_path) -> None:
     from bearing_ros.physics.kernels.cache import PACKAGE_DIR, sources_digest
 

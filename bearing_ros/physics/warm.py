@@ -10,9 +10,13 @@ such process makes the same records to the bit.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import json
+import os
 import subprocess
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
@@ -74,16 +78,69 @@ def cache_kernels(parts: tuple[str, ...] = PAPER_RIG) -> None:
     """Compile the kernels of ``parts`` (of :data:`PARTS`) into numba's on-disk cache in child
     processes, one per part at once (on two cores a cold cache takes about the longest part's
     time, not the sum), or find them there, so that this process's first kernel call loads them
-    from the cache. Call it before that first call; later calls with the same parts do nothing.
+    from the cache. Call it before that first call. Once the children have found or made them,
+    a stamp in the package's cache directory (:func:`~bearing_ros.cache.default_cache_dir`)
+    notes the cache's files; while none of them and no source file has changed, a later call
+    (in any process: each Dask worker calls it when it joins) starts no child.
 
     Raises:
         RuntimeError: when a child process fails (its stderr in the message).
     """
+    stamp = _stamp_path(parts)
+    if stamp is not None and _read_stamp(stamp) == _cache_state():
+        return
     children = kernel_processes(parts)
     errors = [child.communicate()[1] for child in children]
     for child, err in zip(children, errors):
         if child.returncode != 0:
             raise RuntimeError(f"compiling the kernels failed: {err.strip()[-2000:]}")
+    state = _cache_state()
+    if stamp is not None and state["cache"]:
+        with contextlib.suppress(OSError):
+            stamp.parent.mkdir(parents=True, exist_ok=True)
+            tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
+            tmp.write_text(json.dumps(state))
+            os.replace(tmp, stamp)
+
+
+def _stamp_path(parts: tuple[str, ...]) -> Path | None:
+    """Where :func:`cache_kernels` notes that the cache held ``parts`` (None: no disk cache)."""
+    from ..cache import default_cache_dir
+
+    base = default_cache_dir()
+    return None if base is None else base / "kernels" / f"warm-{'-'.join(parts)}.json"
+
+
+def _read_stamp(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _cache_state() -> dict:
+    """What a stamp of :func:`cache_kernels` vouches for: the interpreter, numba, where numba
+    caches, and the size and mtime of every source file of the package and every file of numba's
+    cache (``*.nbi``, ``*.nbc``) under the package and ``$NUMBA_CACHE_DIR``. Any change (a
+    source edited, a cache file written or removed, another numba) and the children run again,
+    so a process never compiles a kernel itself (see the module)."""
+    from importlib.metadata import version
+
+    root = Path(__file__).resolve().parents[1]
+    numba_dir = os.environ.get("NUMBA_CACHE_DIR", "")
+    cache_roots = [root] + ([Path(numba_dir)] if numba_dir else [])
+
+    def stat(paths) -> dict[str, list[int]]:
+        out = {}
+        for path in sorted(paths):
+            with contextlib.suppress(OSError):
+                st = path.stat()
+                out[str(path)] = [st.st_mtime_ns, st.st_size]
+        return out
+
+    cache = [p for r in cache_roots for pattern in ("*.nbi", "*.nbc") for p in r.rglob(pattern)]
+    return {"python": sys.version, "numba": version("numba"), "numba_cache_dir": numba_dir,
+            "sources": stat(root.rglob("*.py")), "cache": stat(cache)}
 
 
 def kernel_processes(parts: tuple[str, ...] = PAPER_RIG) -> list[subprocess.Popen]:
