@@ -19,6 +19,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ..io.files import open_regular, write_replacing
+
 if TYPE_CHECKING:
     from .rig import Realism
 
@@ -98,9 +100,7 @@ def cache_kernels(parts: tuple[str, ...] = PAPER_RIG) -> None:
     if stamp is not None and state["cache"]:
         with contextlib.suppress(OSError):
             stamp.parent.mkdir(parents=True, exist_ok=True)
-            tmp = stamp.with_name(f"{stamp.name}.{os.getpid()}.tmp")
-            tmp.write_text(json.dumps(state))
-            os.replace(tmp, stamp)
+            write_replacing(stamp, json.dumps(state))
 
 
 def _stamp_path(parts: tuple[str, ...]) -> Path | None:
@@ -113,7 +113,8 @@ def _stamp_path(parts: tuple[str, ...]) -> Path | None:
 
 def _read_stamp(path: Path) -> dict | None:
     try:
-        return json.loads(path.read_text())
+        with os.fdopen(open_regular(path), "rb") as handle:
+            return json.loads(handle.read())
     except (OSError, ValueError):
         return None
 
