@@ -160,7 +160,13 @@ def test_a_stamped_cache_starts_no_children_until_a_file_changes(tmp_path, monke
     call(("lone",))
     call(("lockstep",))  # another part: its own stamp
     assert started == [("lone",), ("lockstep",)]
-    assert json.loads((tmp_path / "cache" / "kernels" / "warm-lone.json").read_text()) == state
+    stamps = sorted((tmp_path / "cache" / "kernels").glob("warm-lone-*.json"))
+    assert len(stamps) == 1 and json.loads(stamps[0].read_text()) == state
+    assert stamps[0] == warm._stamp_path(("lone",))
+    with monkeypatch.context() as clone:  # another checkout of the package: its own stamp
+        clone.setattr(warm, "__file__", str(tmp_path / "clone" / "bearing_ros" / "physics"
+                                            / "warm.py"))
+        assert warm._stamp_path(("lone",)) != stamps[0]
     one = sorted(state["cache"])[0]
     stat = os.stat(one)
     os.utime(one, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
 import json
 import os
 import subprocess
@@ -104,11 +105,15 @@ def cache_kernels(parts: tuple[str, ...] = PAPER_RIG) -> None:
 
 
 def _stamp_path(parts: tuple[str, ...]) -> Path | None:
-    """Where :func:`cache_kernels` notes that the cache held ``parts`` (None: no disk cache)."""
+    """Where :func:`cache_kernels` notes that the cache held ``parts`` (None: no disk cache):
+    one stamp per package tree, so that two checkouts sharing a home keep theirs."""
     from ..cache import default_cache_dir
 
     base = default_cache_dir()
-    return None if base is None else base / "kernels" / f"warm-{'-'.join(parts)}.json"
+    if base is None:
+        return None
+    tree = hashlib.sha256(str(Path(__file__).resolve().parents[1]).encode()).hexdigest()[:12]
+    return base / "kernels" / f"warm-{'-'.join(parts)}-{tree}.json"
 
 
 def _read_stamp(path: Path) -> dict | None:
