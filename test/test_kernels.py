@@ -164,8 +164,7 @@ def test_a_stamped_cache_starts_no_children_until_a_file_changes(tmp_path, monke
     assert len(stamps) == 1 and json.loads(stamps[0].read_text()) == state
     assert stamps[0] == warm._stamp_path(("lone",))
     with monkeypatch.context() as clone:  # another checkout of the package: its own stamp
-        clone.setattr(warm, "__file__", str(tmp_path / "clone" / "bearing_ros" / "physics"
-                                            / "warm.py"))
+        clone.setattr(warm, "PACKAGE", tmp_path / "clone" / "bearing_ros")
         assert warm._stamp_path(("lone",)) != stamps[0]
     one = sorted(state["cache"])[0]
     stat = os.stat(one)

@@ -26,6 +26,10 @@ if TYPE_CHECKING:
     from .rig import Realism
 
 
+PACKAGE = Path(__file__).resolve().parents[1]
+"""The ``bearing_ros`` folder this module belongs to: its sources and numba's cache files are
+what a stamp notes, and its path names the stamp."""
+
 PARTS = ("lockstep", "lone", "rig")
 """The kernels :func:`exercise` runs, in groups that compile independently: a lock-step block
 (:func:`~bearing_ros.physics.batch.simulate_batch`, about 50 s of CPU cold); a lone run with
@@ -112,7 +116,7 @@ def _stamp_path(parts: tuple[str, ...]) -> Path | None:
     base = default_cache_dir()
     if base is None:
         return None
-    tree = hashlib.sha256(str(Path(__file__).resolve().parents[1]).encode()).hexdigest()[:12]
+    tree = hashlib.sha256(str(PACKAGE).encode()).hexdigest()[:12]
     return base / "kernels" / f"warm-{'-'.join(parts)}-{tree}.json"
 
 
@@ -132,9 +136,8 @@ def _cache_state() -> dict:
     so a process never compiles a kernel itself (see the module)."""
     from importlib.metadata import version
 
-    root = Path(__file__).resolve().parents[1]
     numba_dir = os.environ.get("NUMBA_CACHE_DIR", "")
-    cache_roots = [root] + ([Path(numba_dir)] if numba_dir else [])
+    cache_roots = [PACKAGE] + ([Path(numba_dir)] if numba_dir else [])
 
     def stat(paths) -> dict[str, list[int]]:
         out = {}
@@ -146,7 +149,7 @@ def _cache_state() -> dict:
 
     cache = [p for r in cache_roots for pattern in ("*.nbi", "*.nbc") for p in r.rglob(pattern)]
     return {"python": sys.version, "numba": version("numba"), "numba_cache_dir": numba_dir,
-            "sources": stat(root.rglob("*.py")), "cache": stat(cache)}
+            "sources": stat(PACKAGE.rglob("*.py")), "cache": stat(cache)}
 
 
 def kernel_processes(parts: tuple[str, ...] = PAPER_RIG) -> list[subprocess.Popen]:

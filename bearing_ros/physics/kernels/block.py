@@ -185,11 +185,11 @@ def integrate_block(y: np.ndarray, fstate: np.ndarray, istate: np.ndarray, p: np
             fstate[b, F_COS], fstate[b, F_SIN] = c, s
             fstate[b, F_THETA_C], fstate[b, F_THETA_S] = theta, theta_s
             case_y = saved[:, b].copy()
-            # The literal False compiles integrate_case apart from a lone run's (typed bool):
-            # about 45 s more CPU on a cold cache. Keep it. Typed bool (tried 2026-12-25), the
-            # block's linked copy and the lone run's compiled one share a symbol, and a record
-            # differed by 1e-13 between a Dask worker and the test process, both loading every
-            # kernel from the cache (presumably the copy a redo runs is the one loaded first).
+            # A literal False: integrate_case compiles apart from a lone run's (slip_on typed
+            # bool), about 45 s more CPU on a cold cache. Typed bool instead (tried 2026-12-25),
+            # a record differed by 1e-13 between a Dask worker and the test process, both
+            # loading every kernel from the cache: the block's linked copy and the lone run's
+            # share a symbol, and presumably a redo runs whichever the process loaded first.
             integrate_case(case_y, fstate[b], istate[b], p[b], offsets, no_slips, False,
                            no_slips[:0], one, None)
             state[:, b] = case_y
