@@ -138,6 +138,10 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "clearance_um": Limit("diametral radial internal clearance c", 0.0, 500.0, "um"),
     "defect_width_mm": Limit("spall width in the rolling direction", 0.0, 5.0, "mm"),
     "defect_depth_mm": Limit("spall depth (caps the ball-in-spall drop)", 0.0, 1.0, "mm"),
+    "defect_angle_deg": Limit("a race spall's position from the load-zone centre (outer race; "
+                              "inner race: at t = 0), in the rolling direction: 0 in the load "
+                              "zone (CWRU's 6:00), 90 beside it (3:00), 180 opposite (12:00)",
+                              -180.0, 180.0, "deg"),
     # the rig (physics.model.Structure and the sensor's gain: a structure file)
     "shaft_mass_kg": Limit("shaft mass m_s", 0.0, 1e4, "kg", low_open=True),
     "housing_mass_kg": Limit("housing mass m_h", 0.0, 1e4, "kg", low_open=True),

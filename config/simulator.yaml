@@ -15,6 +15,7 @@
     rpm_ramp_s: 0.0          # time a newly set rpm takes to reach (linear ramp), s [0, 3600]
     defect_width_mm: 0.8     # spall width, mm [0, 5]
     defect_depth_mm: 0.1     # spall depth, mm [0, 1]
+    defect_angle_deg: 0.0    # race spall from the load-zone centre, deg (90: 3:00, 180: 12:00) [-180, 180]
     bearing: "6206"          # designation in config/bearings.yaml
     bearing_file: ""         # YAML geometry (flat or keyed by name); "": the catalogue
     fs_hz: 25600.0           # output sample rate, Hz [1000, 204800]

@@ -9,6 +9,7 @@ the same decimation filter, which is itself checked against ``scipy.signal.lfilt
 from __future__ import annotations
 
 import json
+import math
 import os
 import threading
 
@@ -42,6 +43,14 @@ def relative_rms(a: np.ndarray, b: np.ndarray) -> float:
 def filtered_reference(model, duration_s: float, **kwargs) -> np.ndarray:
     ref = solve_reference(model, duration_s, FS * M, rtol=REF_RTOL, **kwargs)
     return decimate_from_start(ref.accel, M)
+
+
+def assert_matches_reference(model) -> None:
+    """0.04 s of the compiled integrator within :data:`TOLERANCE` of the reference, X and Y."""
+    ref = filtered_reference(model, 0.04)
+    fast = simulate(model, 0.04, FS)[:, :ref.shape[1]]
+    assert relative_rms(fast[0], ref[0]) < TOLERANCE
+    assert relative_rms(fast[1], ref[1]) < TOLERANCE
 
 
 # --- the decimation filter --------------------------------------------------------------------
@@ -86,10 +95,7 @@ reference solve, about 5 s); the rest run with -m slow."""
 def test_matches_reference(condition: str, rpm: float, clearance_um: float) -> None:
     model = make_model(operating=Operating(condition=condition, rpm=rpm,
                                            clearance_um=clearance_um))
-    ref = filtered_reference(model, 0.04)
-    fast = simulate(model, 0.04, FS)[:, :ref.shape[1]]
-    assert relative_rms(fast[0], ref[0]) < TOLERANCE
-    assert relative_rms(fast[1], ref[1]) < TOLERANCE
+    assert_matches_reference(model)
 
 
 @pytest.mark.parametrize("condition, depth_mm", [
@@ -100,10 +106,7 @@ def test_geometric_spall_matches_reference(condition: str, depth_mm: float) -> N
     reach) against the reference, whose drop is the model's closed form at every instant."""
     model = make_model(operating=Operating(condition=condition, defect_profile="geometric",
                                            defect_depth_mm=depth_mm))
-    ref = filtered_reference(model, 0.04)
-    fast = simulate(model, 0.04, FS)[:, :ref.shape[1]]
-    assert relative_rms(fast[0], ref[0]) < TOLERANCE
-    assert relative_rms(fast[1], ref[1]) < TOLERANCE
+    assert_matches_reference(model)
 
 
 def test_ball_defect_enters_at_the_closed_form_times() -> None:
@@ -144,6 +147,38 @@ def test_ball_impacts_follow_the_load_zone() -> None:
             burst)
     assert loaded and unloaded
     assert min(loaded) > 20 * max(unloaded)
+
+
+@pytest.mark.parametrize("condition, angle_deg", [
+    ("outer", 60.0), pytest.param("inner", 120.0, marks=pytest.mark.slow)])
+def test_spall_off_the_load_zone_matches_reference(condition: str, angle_deg: float) -> None:
+    """A race spall at ``defect_angle_deg`` from the load-zone centre (no clearance: at 60 deg a
+    ball still carries a third of the bottom one's load there) against the reference."""
+    model = make_model(operating=Operating(condition=condition, clearance_um=0.0,
+                                           defect_angle_deg=angle_deg))
+    assert_matches_reference(model)
+
+
+def test_outer_spall_impacts_follow_stribecks_load_distribution() -> None:
+    """Closed form: without clearance a ball at psi from the load line is compressed by
+    delta_max cos(psi), so it carries Q_max cos(psi)^1.5 (Stribeck), none beyond 90 deg; a spall
+    deeper than that compression unloads the ball entering it, so the vibration it adds (sensor
+    y) scales about as cos(psi)^1.5 of its position: measured over 0.1 s, 0.809 at 30 deg
+    against 0.806, 0.308 and 0.344 at +60 and -60 deg against 0.354 (the response is not quite
+    linear in the lost force), where a force cos(psi) would give 0.5 and its vertical part alone
+    0.18. With clearance the balls beyond the load zone touch nothing: a spall there adds
+    nothing."""
+    def added(angle_deg: float, clearance_um: float) -> float:
+        op = Operating(condition="outer", clearance_um=clearance_um, defect_angle_deg=angle_deg)
+        quiet = simulate(make_model(operating=Operating(clearance_um=clearance_um)), 0.1, FS)[1]
+        return float(np.std(simulate(make_model(operating=op), 0.1, FS)[1] - quiet))
+
+    bottom = added(0.0, 0.0)
+    for angle in (30.0, 60.0, -60.0):
+        assert added(angle, 0.0) / bottom == pytest.approx(math.cos(math.radians(angle)) ** 1.5,
+                                                           rel=0.2)
+    assert added(90.0, 0.0) < 1e-3 * bottom
+    assert added(180.0, 20.0) < 1e-6 * added(0.0, 20.0)
 
 
 # --- varying speed ----------------------------------------------------------------------------

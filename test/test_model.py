@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from bearing_ros.physics.model import (Operating, Structure, bearing_force, defect_edge_times,
-                                       make_model, mass_stiffness_damping, natural_frequencies,
-                                       static_equilibrium)
+from bearing_ros.physics.model import (Operating, Structure, bearing_force, defect_edge_angles,
+                                       defect_edge_times, make_model, mass_stiffness_damping,
+                                       natural_frequencies, static_equilibrium)
 from bearing_ros.physics.reference import rhs, solve_reference
 
 
@@ -104,6 +106,32 @@ def test_defect_edges_repeat_at_the_fault_frequency(condition: str, rate: str) -
     race = model.bearing.outer_raceway if condition == "outer" else model.bearing.inner_raceway
     dwell = (0.8e-3 / (race / 2)) / abs(model.omega_cage - model.defect_omega)
     assert np.allclose(exits - entries, dwell, rtol=1e-9)
+
+
+@pytest.mark.parametrize("condition", ["outer", "inner"])
+def test_spall_sits_at_its_angle_from_the_load_zone(condition: str) -> None:
+    """``defect_angle_deg`` a: the spall's centre at phi = -90 + a deg at t = 0 (the inner race's
+    turning with the shaft from there), and its first edge where a ball first reaches it."""
+    a = math.radians(55.0)  # no ball inside the spall at t = 0: the first edge is an entry
+    model = make_model(operating=Operating(condition=condition, defect_angle_deg=55.0))
+    centre = -math.pi / 2 + a
+    half = model.defect_half_angle
+    loss = model.defect_loss_at(np.array([centre, centre + 1.5 * half, -math.pi / 2]), 0.0)
+    assert loss.tolist() == [model.defect_depth, 0.0, 0.0]
+    turned = 0.3  # shaft angle, rad
+    moved = centre + (turned if condition == "inner" else 0.0)
+    assert model.defect_loss_at(np.array([moved]), turned)[0] == model.defect_depth
+    # ball i sits at 2 pi i / N + cage_ratio theta: the first to reach the spall's near edge
+    rate = model.cage_ratio - (1.0 if condition == "inner" else 0.0)
+    balls = 2 * np.pi * np.arange(model.n_balls) / model.n_balls
+    edge = centre - half if rate > 0 else centre + half
+    first = np.min(((edge - balls) / rate) % (2 * np.pi / abs(rate)))
+    assert defect_edge_angles(model, 0.0, 10.0)[0] == pytest.approx(first, rel=1e-12)
+
+
+def test_spall_angle_out_of_range_is_refused() -> None:
+    with pytest.raises(ValueError, match="defect_angle_deg must lie in \\[-180, 180\\] deg"):
+        Operating(condition="outer", defect_angle_deg=200.0)
 
 
 @pytest.mark.slow  # 10 s: 0.1 s of the reference at rtol 1e-8

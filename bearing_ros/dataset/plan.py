@@ -9,9 +9,9 @@ shard or which worker runs it:
   so randomising one more quantity leaves the others' draws as they were), then one for the
   rig file (a spec with several: each equally likely), one for the spall profile (a spec
   drawing among several: each equally likely) and last those of
-  :data:`~bearing_ros.dataset.spec.SPEED_QUANTITIES` (added later: the words before are those
-  of a plan without them). A record of a rig file takes its structure
-  (:mod:`~bearing_ros.dataset.rigs`).
+  :data:`~bearing_ros.dataset.spec.LATER_QUANTITIES` (the speed's, then the spall position's,
+  added later: the words before are those of a plan without them). A record of a rig file
+  takes its structure (:mod:`~bearing_ros.dataset.rigs`).
 * Random specs cycle through the conditions (record r has ``conditions[r % len]``: the labels are
   balanced); grid specs run through every combination of the grid's axes in
   :data:`~bearing_ros.dataset.spec.QUANTITIES` order (the last axis fastest), ``repeats``
@@ -36,7 +36,7 @@ import numpy as np
 from ..physics.kernels import LOCKSTEP_LANES
 from ..physics.model import Operating
 from .rigs import realism_on
-from .spec import QUANTITIES, SPEED_QUANTITIES, STRUCTURE_QUANTITIES, Spec, choose
+from .spec import LATER_QUANTITIES, QUANTITIES, STRUCTURE_QUANTITIES, Spec, choose
 
 LOCKSTEP_MIN = 7
 """Fewest records of one speed worth a lock-step block. Measured in CPU time on this machine
@@ -45,7 +45,7 @@ of 8 0.088, of 4 0.080, one case alone through :func:`~bearing_ros.physics.integ
 0.013: a block costs about 0.075 + 0.0018 k, k lone cases 0.013 k, even at k = 7."""
 SEED_BITS = 63
 """Record seeds are non-negative int64 (``seed`` column of the manifest)."""
-FIRST_WORDS = len(QUANTITIES) - len(SPEED_QUANTITIES)
+FIRST_WORDS = len(QUANTITIES) - len(LATER_QUANTITIES)
 """Quantities whose variates come before the rig file's and the spall profile's."""
 RIG_WORD, PROFILE_WORD = FIRST_WORDS, FIRST_WORDS + 1
 """Indices of the rig file's and the spall profile's variates among a record's variates."""

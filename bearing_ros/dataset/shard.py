@@ -49,7 +49,7 @@ from ..physics.rig import Rig, noise_generator, sensor_output
 from ..physics.speed import SpeedProfile
 from .plan import Unit
 from .rigs import realism_on, scaled_realism
-from .spec import OPERATING_QUANTITIES, STRUCTURE_QUANTITIES
+from .spec import OPERATING_QUANTITIES, SPALL_QUANTITIES, STRUCTURE_QUANTITIES
 
 FORMAT = 1
 """Version of the shard and manifest layout."""
@@ -144,7 +144,7 @@ def record_model(bearing: Bearing, condition: str, values: dict[str, float],
     """The model of one record from its condition, quantity values and spall profile
     (``structure``: the rig's, whose switches the record keeps)."""
     operating = Operating(condition=condition, defect_profile=profile,
-                          **{q: values[q] for q in OPERATING_QUANTITIES})
+                          **{q: values[q] for q in OPERATING_QUANTITIES + SPALL_QUANTITIES})
     return Model(bearing, replace(structure, **{q: values[q] for q in STRUCTURE_QUANTITIES}),
                  operating)
 

@@ -34,6 +34,11 @@ end over ``rpm``, its speed at the start; in between it is linear in time
 
     rpm_end_ratio: {choice: [1.0, 0.5, 2.0]}
 
+and where a race spall sits, from the load-zone centre (0: in it, 180: opposite; CWRU's 6:00,
+3:00 and 12:00 are 0, 90 and 180)::
+
+    defect_angle_deg: {choice: [0, 90, 180]}
+
 Quantities (one source each): the numeric :class:`~bearing_ros.physics.model.Operating` fields
 (their limits, like the signal quantities' and the sample rate's, from
 :data:`bearing_ros.limits.LIMITS`, the table every command reads), the signal quantities
@@ -42,7 +47,8 @@ Quantities (one source each): the numeric :class:`~bearing_ros.physics.model.Ope
 the simulated acceleration: the sensor's sensitivity error), and every
 :class:`~bearing_ros.physics.model.Structure` field (domain randomisation of the rig), or with a
 ``rig`` the factors of :data:`~bearing_ros.dataset.rigs.RIG_QUANTITIES` on the rig file's
-sources and chain (the rig file then sets the structure), and ``rpm_end_ratio``. A quantity left
+sources and chain (the rig file then sets the structure), ``rpm_end_ratio`` and
+``defect_angle_deg``. A quantity left
 out keeps the model's default (the rig's, 1 for a factor or the ratio). Every error is one line
 naming the key.
 """
@@ -67,8 +73,13 @@ from ..physics.model import CONDITIONS, DEFECT_PROFILES, OPERATING_LIMITS, Opera
 from ..physics.rig import STRUCTURE_KEYS, SWITCHES
 from .rigs import RIG_DEFAULTS, RIG_QUANTITIES, RigFile, check_factors, load_rig
 
-OPERATING_QUANTITIES: tuple[str, ...] = tuple(OPERATING_LIMITS)
-"""The numeric :class:`Operating` fields: rpm, load_n, clearance_um, defect_width_mm, ..."""
+SPALL_QUANTITIES: tuple[str, ...] = ("defect_angle_deg",)
+"""Where a race spall sits (an :class:`Operating` field added after the others: its variate comes
+last, after those of :data:`SPEED_QUANTITIES`, and at its default it is left out of
+:meth:`Spec.canonical`, so a spec without it makes the records and fingerprint it made before)."""
+OPERATING_QUANTITIES: tuple[str, ...] = tuple(q for q in OPERATING_LIMITS
+                                              if q not in SPALL_QUANTITIES)
+"""The numeric :class:`Operating` fields drawn first: rpm, load_n, clearance_um, ..."""
 SIGNAL_QUANTITIES: tuple[str, ...] = ("noise_rms", "cage_slip", "sensor_gain")
 """What the dataset adds to the simulated acceleration: noise, cage slip, sensor gain."""
 STRUCTURE_QUANTITIES: tuple[str, ...] = tuple(k for k in STRUCTURE_KEYS if k not in SWITCHES)
@@ -78,14 +89,17 @@ SPEED_QUANTITIES: tuple[str, ...] = ("rpm_end_ratio",)
 after the others: its variate follows the rig's and the profile's
 (:func:`~bearing_ros.dataset.plan.record_words`), and at its default it is left out of
 :meth:`Spec.canonical`, so a spec without it makes the records and fingerprint it made before."""
+LATER_QUANTITIES: tuple[str, ...] = SPEED_QUANTITIES + SPALL_QUANTITIES
+"""The quantities added after the first release of the spec, in the order they were added."""
 QUANTITIES: tuple[str, ...] = (OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
-                               + RIG_QUANTITIES + SPEED_QUANTITIES)
+                               + RIG_QUANTITIES + LATER_QUANTITIES)
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}
 DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_QUANTITIES},
                               **SIGNAL_DEFAULTS,
                               **{q: float(getattr(Structure, q)) for q in STRUCTURE_QUANTITIES},
-                              **RIG_DEFAULTS, "rpm_end_ratio": 1.0}
+                              **RIG_DEFAULTS, "rpm_end_ratio": 1.0,
+                              **{q: float(getattr(Operating, q)) for q in SPALL_QUANTITIES}}
 """Value of a quantity the spec leaves out."""
 
 DEFAULT_SETTLE_S = 0.05
@@ -187,7 +201,7 @@ class Spec:
                 "repeats": self.repeats, "settle_s": self.settle_s, "bearing": self.bearing,
                 "shard_records": self.shard_records, "indicators": self.indicators,
                 "draws": {q: [d.kind, list(d.values)] for q, d in self.draws.items()
-                          if q not in SPEED_QUANTITIES or d != Draw("fixed", (DEFAULTS[q],))},
+                          if q not in LATER_QUANTITIES or d != Draw("fixed", (DEFAULTS[q],))},
                 "grid": {q: list(v) for q, v in self.grid.items()},
                 "rigs": [r.canonical() for r in self.rigs],
                 **({"defect_profile": list(self.profiles)} if self.profiles else {})}
@@ -327,7 +341,9 @@ def _all_conditions(spec: Spec) -> tuple[str, ...]:
     return tuple(spec.grid.get("condition", spec.conditions))
 
 
-def _number(key: str, value: Any, *, positive: bool) -> float:
+def _number(key: str, value: Any, *, positive: bool, signed: bool = False) -> float:
+    """``value`` as a float: finite, and positive or non-negative (``signed``: either sign, for a
+    quantity whose range is signed, which :func:`check_value` then judges)."""
     if isinstance(value, str):
         try:
             value = float(value)
@@ -335,7 +351,7 @@ def _number(key: str, value: Any, *, positive: bool) -> float:
             raise SpecError(f"{key}: expected a number, got {value!r}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SpecError(f"{key}: expected a finite number, got {value!r}")
-    if value < 0 or (positive and value == 0):
+    if (value < 0 and not signed) or (positive and value <= 0):
         raise SpecError(f"{key}: must be {'positive' if positive else 'non-negative'}, "
                         f"got {value!r}")
     return float(value)
@@ -411,6 +427,7 @@ def _profiles(value: Any) -> tuple[str, ...]:
 
 
 def _draw(quantity: str, value: Any) -> Draw:
+    signed = LIMITS[quantity].low < 0
     if isinstance(value, Mapping):
         if set(value) != {"choice"}:
             raise SpecError(f"{quantity}: a mapping must be {{choice: [a, b, ...]}}, got keys "
@@ -418,18 +435,19 @@ def _draw(quantity: str, value: Any) -> Draw:
         values = value["choice"]
         if not isinstance(values, list) or not values:
             raise SpecError(f"{quantity}: choice needs a non-empty list of values")
-        draw = Draw("choice", tuple(_number(quantity, v, positive=False) for v in values))
+        draw = Draw("choice", tuple(_number(quantity, v, positive=False, signed=signed)
+                                    for v in values))
     elif isinstance(value, list):
         if len(value) != 2:
             raise SpecError(f"{quantity}: a list is a [low, high] range (two numbers); to draw "
                             "from a list of values write {choice: [a, b, ...]}")
-        low, high = (_number(quantity, v, positive=False) for v in value)
+        low, high = (_number(quantity, v, positive=False, signed=signed) for v in value)
         if not low < high:
             raise SpecError(f"{quantity}: empty range [{low:g}, {high:g}] (low must be below "
                             "high; a fixed value is one number)")
         draw = Draw("uniform", (low, high))
     else:
-        draw = Draw("fixed", (_number(quantity, value, positive=False),))
+        draw = Draw("fixed", (_number(quantity, value, positive=False, signed=signed),))
     for v in draw.bounds():
         check_value(quantity, v)
     return draw
@@ -450,7 +468,8 @@ def _grid(value: Any, conditions: tuple[str, ...]) -> dict[str, tuple]:
             raise SpecError(f"grid: {q} needs a non-empty list of values")
         if len(values) > MAX_GRID_VALUES:
             raise SpecError(f"grid: {q} has {len(values)} values, at most {MAX_GRID_VALUES}")
-        numbers = tuple(_number(f"grid: {q}", v, positive=False) for v in values)
+        numbers = tuple(_number(f"grid: {q}", v, positive=False, signed=LIMITS[q].low < 0)
+                        for v in values)
         if len(set(numbers)) != len(numbers):
             raise SpecError(f"grid: {q} lists a value twice")
         for v in numbers:

@@ -45,9 +45,13 @@ the housing, ring for seconds after every defect impact; the default ``zeta = 0.
 :class:`Structure`) damps them to a few per cent of critical, in line with measured
 ball-bearing damping.
 
-Defects: the outer-race spall is fixed at the bottom of the load zone (phi = -90 deg); the
-inner-race spall turns with the shaft, starting there at t = 0. Each spans the angle
-W / (raceway radius) centred on its position.
+Defects: the outer-race spall is fixed at ``defect_angle_deg`` from the load-zone centre (phi =
+-90 deg + that angle; the default 0 puts it at the bottom of the load zone, 90 and 180 at CWRU's
+3:00 and 12:00); the inner-race spall turns with the shaft, starting there at t = 0. Each spans
+the angle W / (raceway radius) centred on its position. A spall outside the load zone meets
+only the balls the load leaves in contact: with clearance, one opposite the load (180 deg) is
+struck by none under a steady load alone, and only a load that turns (the rig's unbalance, see
+:mod:`~bearing_ros.physics.rig`) or a preload brings its impacts back.
 
 A ball spall (``condition: ball``) sits on the ball nearest the load-zone centre at t = 0
 (:attr:`Model.defect_ball`), which the cage carries round (its load, hence the impacts, is
@@ -141,6 +145,8 @@ class Operating:
         defect_depth_mm: spall depth, mm (caps the ball-in-spall drop).
         defect_profile: ``step`` (the drop over the whole spall) or ``geometric`` (the drop
             follows the ball centre's path over the edges).
+        defect_angle_deg: a race spall's position from the load-zone centre, deg, in the
+            direction the cage turns (inner race: at t = 0; a ball spall ignores it).
     """
 
     rpm: float = 1500.0
@@ -150,6 +156,7 @@ class Operating:
     defect_width_mm: float = 0.8
     defect_depth_mm: float = 0.1
     defect_profile: str = "step"
+    defect_angle_deg: float = 0.0
 
     def __post_init__(self) -> None:
         for name, limit in OPERATING_LIMITS.items():
@@ -163,7 +170,7 @@ class Operating:
 
 
 OPERATING_LIMITS: dict[str, Limit] = {name: LIMITS[name] for name in (
-    "rpm", "load_n", "clearance_um", "defect_width_mm", "defect_depth_mm")}
+    "rpm", "load_n", "clearance_um", "defect_width_mm", "defect_depth_mm", "defect_angle_deg")}
 """The ranges of the numeric :class:`Operating` fields (:data:`bearing_ros.limits.LIMITS`)."""
 OPERATING_DESCRIPTIONS: dict[str, str] = {
     **{name: OPERATING_LIMITS[name].label for name in ("rpm", "load_n", "clearance_um")},
@@ -171,6 +178,7 @@ OPERATING_DESCRIPTIONS: dict[str, str] = {
     **{name: OPERATING_LIMITS[name].label for name in ("defect_width_mm", "defect_depth_mm")},
     "defect_profile": "spall profile: step (drop over the whole spall) or geometric (the ball "
                       "centre's path over the edges)",
+    "defect_angle_deg": OPERATING_LIMITS["defect_angle_deg"].label,
 }
 """One line per :class:`Operating` field (in field order), for parameter and option help."""
 
@@ -195,6 +203,8 @@ class Model:
             spall, of the ball's spin angle for a ball spall (W / d_b).
         defect_omega: angular speed of the spall, rad/s (0 outer race, omega_shaft inner race,
             0 ball: the ball spall moves with its ball).
+        defect_angle: a race spall's centre at t = 0, rad (phi; LOAD_ZONE_ANGLE plus
+            ``defect_angle_deg``).
         defect_ball: index of the ball carrying the spall (``ball`` condition), else -1.
         defect_arc_radius: radius turning the defect's angle into a distance along the rolling
             direction, m (raceway radius; ball radius for a ball spall; 0 for none).
@@ -218,6 +228,7 @@ class Model:
     defect_depth: float = field(init=False)
     defect_half_angle: float = field(init=False)
     defect_omega: float = field(init=False)
+    defect_angle: float = field(init=False)
     spin_omega: float = field(init=False)
     cage_ratio: float = field(init=False)
     spin_ratio: float = field(init=False)
@@ -268,6 +279,7 @@ class Model:
         set_(self, "defect_depth", depth)
         set_(self, "defect_half_angle", half)
         set_(self, "defect_omega", omega_d)
+        set_(self, "defect_angle", LOAD_ZONE_ANGLE + math.radians(op.defect_angle_deg))
 
     @property
     def masses(self) -> tuple[float, float, float]:
@@ -299,7 +311,7 @@ class Model:
             if abs(rel) <= self.defect_half_angle:
                 loss[self.defect_ball] = self.spall_drop(rel)
             return loss
-        spall = LOAD_ZONE_ANGLE + (shaft_angle if self.operating.condition == "inner" else 0.0)
+        spall = self.defect_angle + (shaft_angle if self.operating.condition == "inner" else 0.0)
         rel = np.angle(np.exp(1j * (phi - spall)))
         return np.where(np.abs(rel) <= self.defect_half_angle, self.spall_drop(rel), 0.0)
 
@@ -468,7 +480,7 @@ def defect_edge_angles(model: Model, a0: float, a1: float, cage_angle0: float = 
         rate = model.cage_ratio - (1.0 if model.operating.condition == "inner" else 0.0)
         period = 2 * np.pi
         offsets = 2 * np.pi * np.arange(model.n_balls) / model.n_balls + cage_angle0 \
-            - LOAD_ZONE_ANGLE
+            - model.defect_angle
     angles = []
     edges = [-model.defect_half_angle, model.defect_half_angle]
     if model.geometric:  # the drop's slope jumps at the centre and where the floor is reached

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import LOAD_ZONE_ANGLE, N_STATE, SPIN_ANGLE0, Model, static_equilibrium
+from ..model import N_STATE, SPIN_ANGLE0, Model, static_equilibrium
 from .block import LOCKSTEP_LANES, integrate_block
 from .params import (F_COS, F_EPS, F_PHASE, F_SIN, F_THETA_C, F_THETA_S, I_EPS_NEXT, I_EVENTS,
                      I_FLAGS, I_IN_SPALL, I_NEAREST, N_FSTATE, N_ISTATE, N_PARAMS, P_GEOMETRIC,
@@ -77,8 +77,8 @@ class KernelState:
             self.istate[I_NEAREST] = model.defect_ball
         else:
             theta_c, theta_s = self.fstate[F_THETA_C], self.fstate[F_THETA_S]
-            spall_angle = LOAD_ZONE_ANGLE + (theta_s if model.operating.condition == "inner"
-                                             else 0.0)
+            spall_angle = model.defect_angle + (theta_s if model.operating.condition == "inner"
+                                                else 0.0)
             pitch = 2 * math.pi / model.n_balls
             psi = theta_c - spall_angle
             phase = (psi + pitch / 2) % pitch - pitch / 2
