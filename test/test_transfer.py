@@ -90,6 +90,8 @@ def test_features_ignore_the_unit_and_the_gain() -> None:
         np.testing.assert_allclose(transfer.window_features(x * scale, get_bearing("6205"),
                                                             1797), f, rtol=1e-6, atol=1e-9)
     assert f[transfer.FEATURES.index("score_outer")] > f[transfer.FEATURES.index("score_inner")]
+    called = {c: f[transfer.FEATURES.index(f"called_{c}")] for c in transfer.CALLED}
+    assert called == {"outer": 1.0, "inner": 0.0, "ball": 0.0}  # the monitor's own call
 
 
 def test_without_scikit_learn_the_error_is_one_line(monkeypatch, tmp_path, capsys) -> None:
@@ -200,12 +202,13 @@ def test_shipped_specs_on_the_shared_data(data_dir, tmp_path, capsys) -> None:
         assert report["folders"]["cwru"]["scored"] == 228
     rand, paper, hit = (out[n]["folders"] for n in ("cwru_randomised", "cwru_paper",
                                                      "hit_sm_randomised"))
-    # measured 2026-12-24 with 2000 trees: 0.772 and 0.762 on the randomised CWRU rig with the
-    # spall profile drawn (seeds 24, 25: CWRU 0.825, 0.811; without the profile 0.715), 0.373 and
-    # 0.523 on the paper's (the CWRU target, 0.9, is not met); HIT-SM on its own two rigs 0.823
-    # (its target 0.8; the same on seeds 24 and 25). The forest's seed moves CWRU's figure by
-    # about 0.01 (sd over random_state 0-9 at 3000 trees), the dataset's seed by about 0.03
-    assert rand["cwru"]["accuracy"] >= 0.75 and rand["hit_sm"]["accuracy"] > 0.7
+    # measured 2026-12-25 with 2000 trees and the monitor's call among the features: 0.816 and
+    # 0.846 on the randomised CWRU rig (seeds 24, 25: 0.829 / 0.838, 0.820 / 0.815; without the
+    # call 0.772 / 0.762), 0.373 and 0.577 on the paper's (the CWRU target, 0.9, is not met);
+    # HIT-SM on its own two rigs 0.854 (its target 0.8; 0.846 and 0.831 on seeds 24 and 25). The
+    # forest's seed moves CWRU's figure by about 0.01 (sd over random_state 0-9 at 3000 trees),
+    # the dataset's seed by about 0.01-0.03
+    assert rand["cwru"]["accuracy"] >= 0.8 and rand["hit_sm"]["accuracy"] >= 0.8
     assert "defect_profile" in out["cwru_randomised"]["trained_on"]["ranges"]
     assert hit["hit_sm"]["accuracy"] >= 0.8
     assert out["hit_sm_randomised"]["trained_on"]["rigs"] == {"hit_sm_sq.yaml": 195,

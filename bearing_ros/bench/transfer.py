@@ -24,7 +24,10 @@ that neither a record in g nor one whose unit is not stated needs a calibration:
   alignment null's p, :class:`~bearing_ros.analysis.decision.FaultDecision`), capped at
   :data:`SCORE_CAP` (beyond it a comb is certain, and the analysis's last digits there are not
   quite independent of the signal's scale: measured, a simulated outer-race window scored 838 as
-  given and 845 at 0.3 times it).
+  given and 845 at 0.3 times it);
+- ``called_<fault>``: the monitor's own fault call (1 where it calls outer, inner or ball, else
+  0; :attr:`~bearing_ros.analysis.decision.FaultDecision.fault`), the rules that weigh those
+  scores against each other, the speed and the impacts' depth.
 
 The RMS, the peak and the demodulation band are left out: the first two carry the unit and the
 gain, the last the rig's resonances, none the bearing's condition.
@@ -63,9 +66,12 @@ ANALYSIS_FS_HZ = 12000.0
 """The rate every window is analysed at, Hz (see the module)."""
 SCORED = ("outer", "inner", "ball", "cage")
 """The comb families whose evidence is a feature."""
+CALLED = ("outer", "inner", "ball")
+"""The monitor's fault calls that are a feature (1 where it makes that call, else 0)."""
 FEATURES: tuple[str, ...] = (("kurtosis", "crest_factor", "entropy", "centroid_hz")
                              + tuple(f"log10_{n}_ratio" for n in line_names())
-                             + tuple(f"score_{f}" for f in SCORED))
+                             + tuple(f"score_{f}" for f in SCORED)
+                             + tuple(f"called_{f}" for f in CALLED))
 """The features of a window, in column order."""
 RATIO_FLOOR = 1e-3
 SCORE_CAP = 30.0
@@ -138,7 +144,8 @@ def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
     f = a.features
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
-           *(min(a.decision.scores.get(s, 0.0), SCORE_CAP) for s in SCORED)]
+           *(min(a.decision.scores.get(s, 0.0), SCORE_CAP) for s in SCORED),
+           *(float(a.decision.fault == c) for c in CALLED)]
     return np.nan_to_num(np.asarray(row, dtype=float), nan=0.0, posinf=1e6, neginf=-1e6)
 
 
