@@ -12,6 +12,7 @@ import json
 import math
 import os
 import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -350,6 +351,23 @@ def test_live_change_takes_effect_at_next_chunk() -> None:
     assert ours.shape[1] > 800
     assert relative_rms(ours[0], ref_out[0]) < TOLERANCE
     assert relative_rms(ours[1], ref_out[1]) < TOLERANCE
+
+
+def test_live_spall_move_out_of_the_load_zone_silences_it() -> None:
+    """``set_operating`` with a new ``defect_angle_deg``: the spall moves at the next chunk; at
+    180 deg with clearance no ball reaches it, so once the last impact's ringing has died
+    (0.1 s) the stream is the healthy bearing's."""
+    op = Operating(condition="outer", clearance_um=20.0)
+    a = StreamingSimulator(make_model(operating=op), FS)
+    healthy = StreamingSimulator(make_model(operating=Operating(clearance_um=20.0)), FS)
+    loud = a.next(2560)[1]
+    healthy.next(2560)
+    a.set_operating(replace(op, defect_angle_deg=180.0))
+    a.next(2560)
+    healthy.next(2560)
+    quiet, reference = a.next(2560)[1], healthy.next(2560)[1]
+    assert np.std(quiet) < 1e-3 * np.std(loud)
+    assert np.std(quiet - reference) < 1e-3 * np.std(reference)
 
 
 def test_batch_equals_single_stream() -> None:
