@@ -90,7 +90,7 @@ def test_features_ignore_the_unit_and_the_gain() -> None:
         np.testing.assert_allclose(transfer.window_features(x * scale, get_bearing("6205"),
                                                             1797), f, rtol=1e-6, atol=1e-9)
     assert f[transfer.FEATURES.index("score_outer")] > f[transfer.FEATURES.index("score_inner")]
-    called = {c: f[transfer.FEATURES.index(f"called_{c}")] for c in transfer.CALLED}
+    called = {c: f[transfer.FEATURES.index(f"called_{c}")] for c in transfer.FAULT_CALLS}
     assert called == {"outer": 1.0, "inner": 0.0, "ball": 0.0}  # the monitor's own call
 
 

@@ -55,6 +55,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..analysis.decision import FAULT_CALLS
 from ..analysis.diagnostics import analyze
 from ..analysis.lines import line_names
 from ..dataset.shard import speed_channel
@@ -66,12 +67,10 @@ ANALYSIS_FS_HZ = 12000.0
 """The rate every window is analysed at, Hz (see the module)."""
 SCORED = ("outer", "inner", "ball", "cage")
 """The comb families whose evidence is a feature."""
-CALLED = ("outer", "inner", "ball")
-"""The monitor's fault calls that are a feature (1 where it makes that call, else 0)."""
 FEATURES: tuple[str, ...] = (("kurtosis", "crest_factor", "entropy", "centroid_hz")
                              + tuple(f"log10_{n}_ratio" for n in line_names())
                              + tuple(f"score_{f}" for f in SCORED)
-                             + tuple(f"called_{f}" for f in CALLED))
+                             + tuple(f"called_{f}" for f in FAULT_CALLS))
 """The features of a window, in column order."""
 RATIO_FLOOR = 1e-3
 SCORE_CAP = 30.0
@@ -145,7 +144,7 @@ def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
            *(min(a.decision.scores.get(s, 0.0), SCORE_CAP) for s in SCORED),
-           *(float(a.decision.fault == c) for c in CALLED)]
+           *(float(a.decision.fault == c) for c in FAULT_CALLS)]
     return np.nan_to_num(np.asarray(row, dtype=float), nan=0.0, posinf=1e6, neginf=-1e6)
 
 

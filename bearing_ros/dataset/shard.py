@@ -44,12 +44,12 @@ from ..analysis.diagnostics_config import DiagnosticsConfig
 from ..io.files import replacing
 from ..io.stream import CHANNELS
 from ..physics.bearing import Bearing, get_bearing
-from ..physics.model import Model, Operating, Structure
+from ..physics.model import OPERATING_LIMITS, Model, Operating, Structure
 from ..physics.rig import Rig, noise_generator, sensor_output
 from ..physics.speed import SpeedProfile
 from .plan import Unit
 from .rigs import realism_on, scaled_realism
-from .spec import OPERATING_QUANTITIES, SPALL_QUANTITIES, STRUCTURE_QUANTITIES
+from .spec import STRUCTURE_QUANTITIES
 
 FORMAT = 1
 """Version of the shard and manifest layout."""
@@ -144,7 +144,7 @@ def record_model(bearing: Bearing, condition: str, values: dict[str, float],
     """The model of one record from its condition, quantity values and spall profile
     (``structure``: the rig's, whose switches the record keeps)."""
     operating = Operating(condition=condition, defect_profile=profile,
-                          **{q: values[q] for q in OPERATING_QUANTITIES + SPALL_QUANTITIES})
+                          **{q: values[q] for q in OPERATING_LIMITS})
     return Model(bearing, replace(structure, **{q: values[q] for q in STRUCTURE_QUANTITIES}),
                  operating)
 

@@ -95,11 +95,10 @@ QUANTITIES: tuple[str, ...] = (OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCT
                                + RIG_QUANTITIES + LATER_QUANTITIES)
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}
-DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_QUANTITIES},
+DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_LIMITS},
                               **SIGNAL_DEFAULTS,
                               **{q: float(getattr(Structure, q)) for q in STRUCTURE_QUANTITIES},
-                              **RIG_DEFAULTS, "rpm_end_ratio": 1.0,
-                              **{q: float(getattr(Operating, q)) for q in SPALL_QUANTITIES}}
+                              **RIG_DEFAULTS, "rpm_end_ratio": 1.0}
 """Value of a quantity the spec leaves out."""
 
 DEFAULT_SETTLE_S = 0.05

@@ -50,8 +50,9 @@ Defects: the outer-race spall is fixed at ``defect_angle_deg`` from the load-zon
 3:00 and 12:00); the inner-race spall turns with the shaft, starting there at t = 0. Each spans
 the angle W / (raceway radius) centred on its position. A spall outside the load zone meets
 only the balls the load leaves in contact: with clearance, one opposite the load (180 deg) is
-struck by none under a steady load alone, and only a load that turns (the rig's unbalance, see
-:mod:`~bearing_ros.physics.rig`) or a preload brings its impacts back.
+struck by none. Nothing here turns the load on the contacts or preloads them (the rig's
+unbalance drives its modes, :mod:`~bearing_ros.physics.chain`, not the shaft), so such a spall
+stays silent.
 
 A ball spall (``condition: ball``) sits on the ball nearest the load-zone centre at t = 0
 (:attr:`Model.defect_ball`), which the cage carries round (its load, hence the impacts, is
