@@ -156,8 +156,11 @@ def test_full_disk_stops_with_exact_counts(stream, small_disk, ros_nodes) -> Non
     folder = small_disk / "full"
     stream["statuses"].clear()
     # chunks of 128 KiB: the stream's history (5 s, 2 MB, handed at once to a recorder that
-    # joins late) would fill one MCAP chunk of the default 1 MiB larger than the whole disk
+    # joins late) would fill one MCAP chunk of the default 1 MiB larger than the whole disk.
+    # Not vibration/speed: its history (5 s of per-sample speeds, 1 MB) alone fills the disk
+    # when the recorder discovers it before /vibration, and no vibration chunk is left to check
     recorder = ros_nodes.start("recorder", "-p", f"output:={folder}", "-p", "chunk_size_kib:=128",
+                               "-p", "topics:=[vibration, vibration/meta, /diagnostics]",
                                expect_exit=1)
     values = wait_failure(stream, recorder)
     counts, _ = metadata_counts(folder)
@@ -167,7 +170,7 @@ def test_full_disk_stops_with_exact_counts(stream, small_disk, ros_nodes) -> Non
     assert int(values["messages_written"]) == sum(counts.values()) > 0
     assert int(values["messages_lost"]) > 0 and values["summary_written"] == "true"
     seqs = vibration_sequences(folder)
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))
+    assert len(seqs) >= 5 and seqs == list(range(seqs[0], seqs[0] + len(seqs))), seqs
 
 
 @contextlib.contextmanager
