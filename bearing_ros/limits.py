@@ -164,6 +164,9 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "surface.waves_split": Limit("first roughness wave per turn", 2, 4096, integer=True),
     "surface.waves_max": Limit("last roughness wave per turn", 2, 4096, integer=True),
     "surface.seed": Limit("seed of the race profiles", 0, 2**31 - 1, integer=True),
+    "surface.spacing_deg": Limit("RMS offset of a ball from its nominal place in the cage (its "
+                                 "pocket's play), where it reads the race profiles", 0.0, 5.0,
+                                 "deg"),
     "shaft_forces.unbalance_kg_m": Limit("shaft unbalance m e (force m e w^2 at 1x)", 0.0, 1.0,
                                          "kg m"),
     "shaft_forces.misalignment_n": Limit("misalignment force at 2x", 0.0, 1e5, "N"),
@@ -190,6 +193,8 @@ LIMITS: Mapping[str, Limit] = MappingProxyType({
     "surface_scale": Limit("factor on the rig file's race waviness and roughness", 0.0, 100.0),
     "tone_scale": Limit("factor on every tone amplitude of the rig file", 0.0, 100.0),
     "daq_noise_scale": Limit("factor on the rig file's DAQ noise density", 0.0, 100.0),
+    "spacing_scale": Limit("factor on the rig file's ball spacing error (surface.spacing_deg)",
+                           0.0, 100.0),
     # a dataset record's speed (dataset.spec): linear from rpm to rpm times this over the record
     "rpm_end_ratio": Limit("speed at a record's end over its speed at the start (1: steady, 2: "
                            "a run-up to twice the speed, 0.5: a coast-down to half)", 0.25, 4.0),

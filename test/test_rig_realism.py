@@ -16,11 +16,13 @@ from bearing_ros.physics.model import Operating, make_model, static_equilibrium
 from bearing_ros.physics.reference import bearing_force_at, solve_reference
 from bearing_ros.physics.rig import (Daq, MachineForce, Mode, Realism, ShaftForces, Surface,
                                      Tone)
-from bearing_ros.physics.surface import INNER, OUTER, kernel_table, race_profiles
+from bearing_ros.physics.surface import INNER, OUTER, ball_offsets, kernel_table, race_profiles
 
 FS = 25600.0
 M = oversample_for(FS)
 SURFACE = Surface(waviness_um=0.1, roughness_um=0.03, waves_split=20, waves_max=300, seed=7)
+SPACED = Surface(waviness_um=0.1, roughness_um=0.03, waves_split=20, waves_max=300, seed=7,
+                 spacing_deg=0.5)
 TOLERANCE = 2e-3  # relative RMS, as test_integrator's against the reference
 SURFACE_TOLERANCE = 3e-2
 """With a surface: the kernel's first-order hold of the profile at the fine rate (76.8 kHz)
@@ -48,8 +50,9 @@ def test_race_profiles_have_their_rms_and_waves() -> None:
 
 @pytest.mark.parametrize("condition, surface, tolerance", [
     ("outer", None, TOLERANCE),
-    pytest.param("normal", SURFACE, SURFACE_TOLERANCE, marks=pytest.mark.slow)],
-    ids=["force only", "surface"])
+    pytest.param("normal", SURFACE, SURFACE_TOLERANCE, marks=pytest.mark.slow),
+    pytest.param("normal", SPACED, SURFACE_TOLERANCE, marks=pytest.mark.slow)],
+    ids=["force only", "surface", "surface, balls off their places"])
 def test_rig_kernel_matches_the_reference(condition: str, surface: Surface | None,
                                           tolerance: float) -> None:
     """The rig variant's sensor rows (with the surface in every deflection) and its bearing
@@ -58,20 +61,67 @@ def test_rig_kernel_matches_the_reference(condition: str, surface: Surface | Non
     vibration is the surface's alone (the plain healthy bearing is near silent)."""
     model = make_model(operating=Operating(condition=condition))
     profiles = None if surface is None else race_profiles(surface)
+    offsets = None if surface is None else ball_offsets(surface, model.n_balls)
     state = KernelState.at_equilibrium(model, 1 / (FS * M), 0.0, rig_arrays(
-        None if profiles is None else kernel_table(profiles), model.n_balls))
+        None if profiles is None else kernel_table(profiles), model.n_balls, offsets))
     steps = int(0.02 * FS * M)
     fine = np.empty((4, steps))
     integrate(state, np.zeros(1), False, fine)
-    ref = solve_reference(model, 0.02, FS * M, rtol=1e-9, surface=profiles)
+    ref = solve_reference(model, 0.02, FS * M, rtol=1e-9, surface=profiles,
+                          ball_offsets=offsets)
     static = bearing_force_at(0.0, static_equilibrium(model), model, None)
-    force = np.stack([bearing_force_at(t, y, model, None, surface=profiles) - static
+    force = np.stack([bearing_force_at(t, y, model, None, surface=profiles,
+                                       ball_offsets=offsets) - static
                       for t, y in zip(ref.t, ref.state.T)], axis=1)
     for ours, theirs in ((fine[:2], ref.accel), (fine[2:], force)):
         a, b = decimate_from_start(ours, M), decimate_from_start(theirs, M)
         assert relative_rms(a[0], b[0]) < tolerance
         assert relative_rms(a[1], b[1]) < tolerance
     assert np.abs(force).max() > 1  # a force worth comparing
+
+
+def test_ball_offsets_have_their_rms_no_mean_and_come_from_the_seed() -> None:
+    d = ball_offsets(SPACED, 9)
+    assert np.sqrt(np.mean(d * d)) == pytest.approx(np.radians(0.5), rel=1e-12)
+    assert abs(d.mean()) < 1e-15 and np.unique(d).size == 9
+    np.testing.assert_array_equal(d, ball_offsets(SPACED, 9))
+    assert not np.array_equal(d, ball_offsets(Surface(**{**SPACED.__dict__, "seed": 8}), 9))
+    np.testing.assert_array_equal(ball_offsets(SURFACE, 9), np.zeros(9))
+
+
+def outer_race_force(spacing_deg: float, fs_hz: float, seconds: float) -> tuple:
+    """The y bearing force (N, at ``fs_hz``) of a healthy 6205 whose outer race alone has a
+    profile (waves 2-100), its balls ``spacing_deg`` RMS off their places; and the model."""
+    model = make_model("6205", Operating(rpm=1797, load_n=400, clearance_um=10))
+    surface = Surface(waviness_um=0.1, roughness_um=0.03, waves_max=100, seed=3,
+                      spacing_deg=spacing_deg)
+    profiles = race_profiles(surface)
+    profiles[INNER] = 0.0
+    state = KernelState.at_equilibrium(model, 1 / fs_hz, 0.0, rig_arrays(
+        kernel_table(profiles), model.n_balls, ball_offsets(surface, model.n_balls)))
+    out = np.empty((4, int(seconds * fs_hz)))
+    integrate(state, np.zeros(1), False, out)
+    return out[3], model
+
+
+def test_balls_off_their_places_break_the_ball_pass_period_of_a_race_profile() -> None:
+    """An outer race's profile is fixed in space and the nominal ball places repeat every
+    pitch of cage rotation, so with exact spacing the force it makes repeats after one ball
+    pass; with each ball off its place by its own offset it repeats only after a whole turn of
+    the cage (both after the structure's transient, 0.1 s)."""
+    fs = 102400.0
+    repeat = {}
+    for spacing in (0.0, 0.5):
+        force, model = outer_race_force(spacing, fs, 0.35)
+        t = np.arange(force.size) / fs
+        cage_turn = 2 * np.pi / model.omega_cage
+        late = t >= 0.1
+        for name, period in (("pass", cage_turn / model.n_balls), ("turn", cage_turn)):
+            later = np.interp(t[late] + period, t, force)
+            keep = t[late] + period < t[-1]
+            repeat[spacing, name] = relative_rms(later[keep], force[late][keep])
+    assert repeat[0.0, "pass"] < 0.02 and repeat[0.0, "turn"] < 0.02
+    assert repeat[0.5, "turn"] < 0.02 and repeat[0.5, "pass"] > 0.2, repeat
 
 
 FULL = Realism(surface=SURFACE, shaft_forces=ShaftForces(2e-4, 1.0, 10.0),

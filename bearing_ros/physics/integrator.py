@@ -210,12 +210,13 @@ class StreamingSimulator:
         """The kernel's rig arrays for :attr:`realism` (None: the plain kernel)."""
         if not (self._realism.kernel_rig or force_output):
             return None
-        table = None
+        table = offsets = None
         if self._realism.surface.on:
-            from .surface import kernel_table, race_profiles
+            from .surface import ball_offsets, kernel_table, race_profiles
 
             table = kernel_table(race_profiles(self._realism.surface))
-        return rig_arrays(table, model.n_balls)
+            offsets = ball_offsets(self._realism.surface, model.n_balls)
+        return rig_arrays(table, model.n_balls, offsets)
 
     # read-only views
     @property

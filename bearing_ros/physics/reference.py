@@ -7,7 +7,8 @@ than real time) and only meant to check faster integrators against.
 
 With a race surface (``surface``: the profiles of
 :func:`~bearing_ros.physics.surface.race_profiles`) every ball's deflection gains the profile
-under it, ``r_o(phi_i) + r_in(phi_i - theta_s)``, read from the same table the kernel reads
+under it, ``r_o(phi_i + d_i) + r_in(phi_i + d_i - theta_s)`` (``d_i`` the ball's offset,
+``ball_offsets``), read from the same table the kernel reads
 (:func:`~bearing_ros.physics.surface.profile_at`), at the exact angles of every evaluation (the
 kernel holds it linear in time within a fine step).
 
@@ -52,13 +53,15 @@ def shaft_angle_function(times_s: np.ndarray, rpm: np.ndarray) -> Callable[[floa
 def rhs(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
         cage_angle0: float = 0.0,
         shaft_angle: Callable[[float], float] | None = None,
-        surface: np.ndarray | None = None) -> np.ndarray:
+        surface: np.ndarray | None = None, ball_offsets: np.ndarray | None = None
+        ) -> np.ndarray:
     """dy/dt of the 12-state model with the defect losses ``loss`` (m, per ball) held fixed
     (None: the model's losses at t); the shaft turned by ``shaft_angle(t)`` (default: the
-    model's constant speed); the race profiles ``surface`` (2, nt) in the deflections."""
+    model's constant speed); the race profiles ``surface`` (2, nt) in the deflections, each ball
+    reading them ``ball_offsets`` (rad, per ball; None: 0) beyond its place."""
     m_s, m_h, m_r = model.masses
     s = model.structure
-    f = bearing_force_at(t, y, model, loss, cage_angle0, shaft_angle, surface)
+    f = bearing_force_at(t, y, model, loss, cage_angle0, shaft_angle, surface, ball_offsets)
     xh, xr = y[2:4], y[4:6]
     vs, vh, vr = y[6:8], y[8:10], y[10:12]
     sensor = s.sensor_stiffness_n_per_m * (xh - xr) + s.sensor_damping_ns_per_m * (vh - vr)
@@ -72,7 +75,8 @@ def rhs(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
 def bearing_force_at(t: float, y: np.ndarray, model: Model, loss: np.ndarray | None,
                      cage_angle0: float = 0.0,
                      shaft_angle: Callable[[float], float] | None = None,
-                     surface: np.ndarray | None = None) -> np.ndarray:
+                     surface: np.ndarray | None = None,
+                     ball_offsets: np.ndarray | None = None) -> np.ndarray:
     """The balls' force on the housing (2,), N, of state ``y`` at time t (the arguments of
     :func:`rhs`)."""
     theta = model.omega_shaft * t if shaft_angle is None else shaft_angle(t)
@@ -80,7 +84,8 @@ def bearing_force_at(t: float, y: np.ndarray, model: Model, loss: np.ndarray | N
     if loss is None:  # a geometric spall: the drop follows the ball through the segment
         loss = model.defect_loss_at(phi, theta)
     if surface is not None:
-        loss = loss - profile_at(surface, OUTER, phi) - profile_at(surface, INNER, phi - theta)
+        read = phi if ball_offsets is None else phi + ball_offsets
+        loss = loss - profile_at(surface, OUTER, read) - profile_at(surface, INNER, read - theta)
     q = contact_forces(model, y[0:2] - y[2:4], y[6:8] - y[8:10], phi, loss)
     return np.array([q @ np.cos(phi), q @ np.sin(phi)])
 
@@ -106,7 +111,8 @@ def solve_reference(model: Model, duration_s: float, fs_hz: float,
                     y0: np.ndarray | None = None, method: str = "DOP853",
                     rtol: float = 1e-10, atol: float = 1e-15, t0: float = 0.0,
                     rpm_profile: tuple[np.ndarray, np.ndarray] | None = None,
-                    surface: np.ndarray | None = None) -> ReferenceSolution:
+                    surface: np.ndarray | None = None,
+                    ball_offsets: np.ndarray | None = None) -> ReferenceSolution:
     """Integrate from ``y0`` at time ``t0`` (default: static equilibrium, t0 = 0), sample at fs_hz.
 
     Samples are taken at t_k = t0 + k / fs_hz, k = 0 .. round(duration_s * fs_hz) - 1, from each
@@ -114,7 +120,9 @@ def solve_reference(model: Model, duration_s: float, fs_hz: float,
     spall angles are those of absolute time t (``model.ball_angles(t)``), so a run from t0 > 0
     continues one that started at 0 at the same speed. ``rpm_profile``: knot times (s) and
     speeds (rev/min) of a piecewise-linear speed from t = 0 (the model's speed is then unused).
-    ``surface``: the race profiles (2, nt), m (:func:`~bearing_ros.physics.surface.race_profiles`).
+    ``surface``: the race profiles (2, nt), m (:func:`~bearing_ros.physics.surface.race_profiles`),
+    read by each ball ``ball_offsets`` (rad; :func:`~bearing_ros.physics.surface.ball_offsets`)
+    beyond its place.
     """
     if y0 is None:
         y0 = static_equilibrium(model, t0)
@@ -144,7 +152,7 @@ def solve_reference(model: Model, duration_s: float, fs_hz: float,
         loss = None if model.geometric else \
             model.defect_loss_at(model.ball_angles_at(mid_angle), mid_angle)
         sol = solve_ivp(rhs, (ta, tb), y, method=method, rtol=rtol, atol=atol,
-                        dense_output=True, args=(model, loss, 0.0, theta, surface))
+                        dense_output=True, args=(model, loss, 0.0, theta, surface, ball_offsets))
         if not sol.success:
             raise RuntimeError(f"reference solver failed on [{ta}, {tb}]: {sol.message}")
         evaluations += sol.nfev

@@ -9,7 +9,8 @@ paper's rig, every section off)::
 
     housing_damping_ns_per_m: 1879.24   # twice the paper's
     sensor_gain: 0.9                    # the accelerometer reads 10 % low
-    surface: {waviness_um: 0.1, roughness_um: 0.03, waves_split: 20, waves_max: 1000, seed: 1}
+    surface: {waviness_um: 0.1, roughness_um: 0.03, waves_split: 20, waves_max: 1000, seed: 1,
+              spacing_deg: 0.4}
     shaft_forces: {unbalance_kg_m: 2.0e-5, misalignment_n: 1.0, misalignment_phase_deg: 0}
     machine: {force_n_per_rthz: 0.01}
     modes:                               # housing to sensor, summed (needed by the forces)
@@ -77,6 +78,9 @@ class Surface:
         roughness_um: RMS of the waves ``waves_split`` .. ``waves_max``, um.
         waves_split, waves_max: wave numbers per turn of the race.
         seed: the profile's seed (a rig's bearing has one surface, whatever the stream's seed).
+        spacing_deg: RMS of each ball's offset from its nominal place in the cage (the play of
+            its pocket), deg, one offset per ball drawn from ``seed``; it moves where the ball
+            reads the race profiles (:func:`~bearing_ros.physics.surface.ball_offsets`).
     """
 
     waviness_um: float = 0.0
@@ -84,6 +88,7 @@ class Surface:
     waves_split: int = 20
     waves_max: int = 1000
     seed: int = 0
+    spacing_deg: float = 0.0
 
     @property
     def on(self) -> bool:

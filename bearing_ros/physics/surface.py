@@ -9,6 +9,19 @@ table samples it at ``POINTS_PER_WAVE`` points per shortest wave (a power of two
 kernel (:mod:`bearing_ros.physics.kernels.surface`) and the reference
 (:mod:`bearing_ros.physics.reference`) interpolate that table linearly, so they read one
 function.
+
+**Ball spacing.** The balls of a real cage do not sit exactly 2 pi / N_b apart: each has the play
+of its pocket. Ball i reads the profiles at its nominal angle plus ``d_i``
+(:func:`ball_offsets`; RMS ``spacing_deg``, fixed over the run). This matters because the set
+of nominal places repeats every 2 pi / N_b of cage rotation: with exact spacing the force of a
+race's whole profile is periodic at the ball-pass frequency, and so is the envelope of its
+broadband roughness response, a healthy bearing then showing ball-pass lines as strong as a
+fault's. With offsets a wave q per turn adds up over the balls with the phases ``q d_i``: for
+``q * rms >> 1`` (roughness: a 0.4 deg RMS is 2 rad at q = 300) incoherently, its power spread
+over the cage's harmonics, while the long waves (waviness, q * rms << 1) keep their ball-pass
+lines. The offsets are applied to the profile lookups only: in the contact geometry (cos and
+sin of the ball's angle) and the spall's timing a fraction of a degree changes the force by a
+fraction of a percent, and the kernel's spall logic keeps the exact pitch.
 """
 
 from __future__ import annotations
@@ -23,6 +36,8 @@ POINTS_PER_WAVE = 8
 """Table points per period of the shortest wave (linear interpolation keeps its amplitude to
 sinc^2(1/8) = 0.95 of the series' and adds harmonics 25 dB below)."""
 OUTER, INNER = 0, 1
+SPACING_STREAM = 2
+"""The seed stream of the ball offsets (0 and 1 are the outer and inner race's profiles)."""
 
 
 def table_points(surface: Surface) -> int:
@@ -54,6 +69,18 @@ def race_profiles(surface: Surface) -> np.ndarray:
                      + _band(nt, surface.waves_split, surface.waves_max, surface.roughness_um,
                              rng))
     return out
+
+
+def ball_offsets(surface: Surface, n_balls: int) -> np.ndarray:
+    """Each ball's offset (n_balls,) from its nominal place ``2 pi i / n_balls`` in the cage,
+    rad: normal draws from ``SeedSequence((seed, 2))`` with their mean removed (a common offset
+    is the cage's phase), scaled to the RMS ``spacing_deg``; zeros at 0."""
+    if surface.spacing_deg <= 0 or n_balls < 2:
+        return np.zeros(n_balls)
+    rng = np.random.default_rng(np.random.SeedSequence((surface.seed, SPACING_STREAM)))
+    d = rng.standard_normal(n_balls)
+    d -= d.mean()
+    return d * (math.radians(surface.spacing_deg) / math.sqrt(float(np.mean(d * d))))
 
 
 def kernel_table(profiles: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from .params import (F_COS, F_EPS, F_PHASE, F_SIN, F_THETA_C, F_THETA_S, I_EPS_N
                      ball_offsets, parameters)
 from .rk import STAGES
 from .scalar import integrate_case, integrate_rig_case, refresh_contact_flags, set_speeds
-from .surface import A_BOUND, N_AUX, N_BALL_ROWS
+from .surface import A_BOUND, B_OFFSET, N_AUX, N_BALL_ROWS
 
 _NO_SPEEDS = np.empty(0)
 
@@ -166,10 +166,12 @@ def integrate(state: KernelState, slips: np.ndarray, slip_on: bool, out: np.ndar
                        np.empty((STAGES, 2)), np.empty(STAGES))
 
 
-def rig_arrays(table: np.ndarray | None, n_balls: int) -> tuple:
+def rig_arrays(table: np.ndarray | None, n_balls: int,
+               ball_offsets: np.ndarray | None = None) -> tuple:
     """The kernel's rig tuple (:mod:`.surface`) for the race profiles ``table`` ((2, nt + 1),
     m: outer and inner race at the angles 2 pi k / nt, the last column repeating the first), or
-    None: no surface, the force output alone."""
+    None: no surface, the force output alone; ``ball_offsets`` (n_balls,), rad: where each ball
+    reads them beyond its nominal place (None: there)."""
     if table is None:
         table = np.zeros((2, 1))
     table = np.ascontiguousarray(table, dtype=np.float64)
@@ -177,7 +179,10 @@ def rig_arrays(table: np.ndarray | None, n_balls: int) -> tuple:
         raise ValueError(f"a surface table is (2, nt + 1) with nt >= 2, got {table.shape}")
     aux = np.zeros(N_AUX)
     aux[A_BOUND] = np.abs(table[0]).max() + np.abs(table[1]).max()
-    return table, np.zeros((N_BALL_ROWS, n_balls)), aux
+    balls = np.zeros((N_BALL_ROWS, n_balls))
+    if ball_offsets is not None:
+        balls[B_OFFSET] = ball_offsets
+    return table, balls, aux
 
 
 def lockstep(states: Sequence[KernelState], steps: int) -> np.ndarray:

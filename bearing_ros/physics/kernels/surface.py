@@ -16,15 +16,17 @@ The tuple:
   stands proud (the ball is pressed deeper), at the angles ``2 pi k / nt`` of the race; column
   nt repeats column 0. nt = 0 (a (2, 1) table): no surface, only the force output.
 * ``balls`` (:data:`N_BALL_ROWS`, N_b) float64: per ball the profile under it at the start
-  (``B_R0``) and the end (``B_R1``) of the current fine step, m, and whether ``B_R1`` was read at
-  the last step (``B_FRESH``, 1.0 or 0.0).
+  (``B_R0``) and the end (``B_R1``) of the current fine step, m, whether ``B_R1`` was read at
+  the last step (``B_FRESH``, 1.0 or 0.0), and its offset from its nominal place where it reads
+  the profiles (``B_OFFSET``, rad, constant: :func:`~bearing_ros.physics.surface.ball_offsets`).
 * ``aux`` (:data:`N_AUX`,) float64: the bound ``max|r_o| + max|r_i|`` (``A_BOUND``, m) and the
   bearing force on the housing at the current step's start, static load removed (``A_FX``,
   ``A_FY``, N).
 
 **The profile term.** Ball i at angle phi_i touches the outer race at phi_i and the inner race
-at phi_i - theta_s, so its deflection gains ``r_i = r_o(phi_i) + r_in(phi_i - theta_s)``
-(delta_i = ... - c/2 - depth + r_i, linear interpolation in the table). The profile is read once
+at phi_i - theta_s, and reads both ``d_i`` (``B_OFFSET``) further on, so its deflection gains
+``r_i = r_o(phi_i + d_i) + r_in(phi_i + d_i - theta_s)`` (delta_i = ... - c/2 - depth + r_i,
+linear interpolation in the table). The profile is read once
 per fine step at the step's end (its start is the last step's end) and taken linear in time
 within the step, so the RK stages see a smooth forcing and the method keeps its order: the
 forcing is the profile sampled at the fine rate with a first-order hold (-0.3 % at 2 kHz, -2 %
@@ -55,7 +57,9 @@ B_R1 = 1
 """Row of ``balls``: the profile under each ball at the end of the fine step, m."""
 B_FRESH = 2
 """Row of ``balls``: 1.0 where ``B_R1`` was read at the last step (it becomes the next start)."""
-N_BALL_ROWS = 3
+B_OFFSET = 3
+"""Row of ``balls``: the ball's offset from its nominal place 2 pi i / N_b, rad (constant)."""
+N_BALL_ROWS = 4
 """Rows of ``balls``."""
 A_BOUND = 0
 """Slot of ``aux``: max|r_o| + max|r_in|, m (how far the profile can move a deflection)."""
@@ -152,7 +156,7 @@ def _surface_step(table: np.ndarray, balls: np.ndarray, aux: np.ndarray, y: np.n
             balls[B_R1, i] = 0.0
             balls[B_FRESH, i] = 0.0
             continue
-        off = pitch * i
+        off = pitch * i + balls[B_OFFSET, i]
         if balls[B_FRESH, i] > 0.0:
             balls[B_R0, i] = balls[B_R1, i]
         else:
