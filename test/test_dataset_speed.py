@@ -42,13 +42,15 @@ def test_a_bad_speed_change_is_refused_in_one_line(changes, words) -> None:
     assert words in str(err.value) and "\n" not in str(err.value)
 
 
-# Made by the code before rpm_end_ratio existed (4356aea): the spec's fingerprint, record 5's
-# seed and draws, and the rig files and profiles of records 0-7.
-BEFORE = {"cwru_randomised": ("ab31187012f9e43f", [1629.2300985990548, 1616.117124878407,
+# Made by the code before rpm_end_ratio existed (4356aea): record 5's seed and draws, and the rig
+# files and profiles of records 0-7; the spec's fingerprint (it hashes the rig files' content and
+# the spec's draws) of the rigs refitted with the balls' spacing in the prior surface and the
+# specs drawing spacing_scale (a later quantity: the draws before it are as they were).
+BEFORE = {"cwru_randomised": ("024ecac05bbae996", [1629.2300985990548, 1616.117124878407,
                                                    1.2432738335350062, 0.6559973161326216],
                               ["step", "step", "step", "geometric", "geometric", "step"],
                               [0] * 8),
-          "hit_sm_randomised": ("a02edbe166c06b50", [1193.2688116244094, 793.1297839622526,
+          "hit_sm_randomised": ("e6ebd3b9920a9b23", [1193.2688116244094, 793.1297839622526,
                                                      1.2432738335350062, 0.6559973161326216],
                                 ["step"] * 6, [1, 0, 0, 1, 1, 0, 1, 1])}
 

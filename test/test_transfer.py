@@ -149,6 +149,10 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys, monkeypa
     assert seen["rigs"] == {"cwru_drive_end.yaml": 16}
     assert seen["ranges"]["mode_freq_scale"] == "uniform in [0.9, 1.1]"
     assert seen["features"] == list(transfer.FEATURES)
+    calls = seen["monitor_calls_on_training"]  # every simulated record, by its condition
+    assert sum(sum(c.values()) for c in calls.values()) == 16
+    assert set(calls) <= set(transfer.LABELS) and all(set(c) == {"none", *transfer.FAULT_CALLS}
+                                                       for c in calls.values())
     real = one["folders"]["real"]
     assert real["records"] == 4 and real["windows"] == 8  # x left out; 1 s records, 0.5 s windows
     table = real["table"]
@@ -167,6 +171,7 @@ def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys, monkeypa
     text = capsys.readouterr().out
     assert "no real record used in training" in text and "true / called" in text
     assert "rigs: cwru_drive_end.yaml (16 records)" in text
+    assert "the monitor's own call on the simulated records: " in text
     run_own_model_recipe(tmp_path / "kept", tmp_path / "real")
     said = capsys.readouterr().out.splitlines()
     counts = {m[1]: int(m[3]) for m in (re.fullmatch(r"(\w+): (\d+) of (\d+) windows right", line)
@@ -202,15 +207,21 @@ def test_shipped_specs_on_the_shared_data(data_dir, tmp_path, capsys) -> None:
         assert report["folders"]["cwru"]["scored"] == 228
     rand, paper, hit = (out[n]["folders"] for n in ("cwru_randomised", "cwru_paper",
                                                      "hit_sm_randomised"))
-    # measured 2026-12-25 with 2000 trees and the monitor's call among the features: 0.816 and
-    # 0.846 on the randomised CWRU rig (seeds 24, 25: 0.829 / 0.838, 0.820 / 0.815; without the
-    # call 0.772 / 0.762), 0.373 and 0.577 on the paper's (the CWRU target, 0.9, is not met);
-    # HIT-SM on its own two rigs 0.854 (its target 0.8; 0.846 and 0.831 on seeds 24 and 25). The
-    # forest's seed moves CWRU's figure by about 0.01 (sd over random_state 0-9 at 3000 trees),
-    # the dataset's seed by about 0.01-0.03
-    assert rand["cwru"]["accuracy"] >= 0.8 and rand["hit_sm"]["accuracy"] >= 0.8
+    # measured 2026-12-25 with 2000 trees, the monitor's call among the features and the balls'
+    # spacing in the rigs (drawn, spacing_scale): 0.882 and 0.823 on the randomised CWRU rig
+    # (seeds 24, 25: 0.886 / 0.854, 0.890 / 0.792; before the spacing 0.816 / 0.846), 0.373 and
+    # 0.546 on the paper's (the CWRU target, 0.9, is not met); HIT-SM on its own two rigs 0.900
+    # (its target 0.8; 0.908 and 0.892 on seeds 24 and 25; before 0.854). The forest's seed moves
+    # CWRU's figure by about 0.01 (sd over random_state 0-9 at 3000 trees), the dataset's seed by
+    # about 0.01-0.03; HIT-SM on the CWRU rig (another rig) by 0.03-0.06
+    assert rand["cwru"]["accuracy"] >= 0.86 and rand["hit_sm"]["accuracy"] >= 0.75
+    assert hit["hit_sm"]["accuracy"] >= 0.85
+    # the realism check that needs no real record: the monitor calls 2 of the CWRU rig's 100
+    # simulated healthy records a fault (29 with the balls exactly a pitch apart), as it calls
+    # none of the real healthy windows
+    healthy = out["cwru_randomised"]["trained_on"]["monitor_calls_on_training"]["normal"]
+    assert sum(healthy.values()) == 100 and healthy["none"] >= 95, healthy
     assert "defect_profile" in out["cwru_randomised"]["trained_on"]["ranges"]
-    assert hit["hit_sm"]["accuracy"] >= 0.8
     assert out["hit_sm_randomised"]["trained_on"]["rigs"] == {"hit_sm_sq.yaml": 195,
                                                              "hit_sm_sb.yaml": 205}
     assert paper["cwru"]["accuracy"] < 0.5

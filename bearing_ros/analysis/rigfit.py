@@ -62,8 +62,11 @@ SOURCE_S = 4.0
 """Seconds of the simulated healthy bearing force (after :data:`SOURCE_SETTLE_S`)."""
 SOURCE_SETTLE_S = 0.2
 PRIOR_SURFACE = Surface(waviness_um=0.1, roughness_um=0.03, waves_split=20, waves_max=1000,
-                        seed=1)
-"""The race surface assumed (a healthy record fixes only its product with the path)."""
+                        seed=1, spacing_deg=0.4)
+"""The race surface assumed (a healthy record fixes only its product with the path). The balls'
+spacing: 0.4 deg RMS, the 1 % random variation of the ball-pass period that Randall and Antoni
+(2011, MSSP 25, 485-520) take for rolling elements in their cage pockets (1 % of the 40 deg
+pitch of nine balls), so the roughness's envelope does not repeat at the ball pass."""
 TONE_DB = 12.0
 TONE_MEDIAN_BINS = 31
 TONE_MAX_BINS = 4
@@ -308,8 +311,8 @@ def not_identified(modes: tuple[FittedMode, ...], sd_noise: float, found: int,
     """The rig file's ``not_identified`` lines."""
     s = PRIOR_SURFACE
     lines = [f"surface: the prior (waviness {s.waviness_um:g} um, roughness {s.roughness_um:g} "
-             "um); a healthy record fixes only its product with the participations, so a "
-             "fault's impact level is not predicted",
+             f"um, ball spacing {s.spacing_deg:g} deg RMS); a healthy record fixes only its "
+             "product with the participations, so a fault's impact level is not predicted",
              "sensor_gain: 1, the record's unit (degenerate with the participations)",
              "machine: off (a broadband machine force is not separable from the bearing's own "
              "background in a healthy record)",
@@ -327,6 +330,21 @@ def not_identified(modes: tuple[FittedMode, ...], sd_noise: float, found: int,
     if kept < found:
         lines.append(f"tones: the {kept} largest of the {found} lines found are kept")
     return tuple(lines)
+
+
+def _starting_frequencies(f: np.ndarray, band: tuple[float, float], background: np.ndarray,
+                          ratio: np.ndarray, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Starting mode frequencies (n_modes,), Hz, from the record PSD ``background`` and its
+    ratio to the source PSD (see :func:`_fit_path`), and that ratio smoothed."""
+    ratio = ndimage.uniform_filter1d(ratio, 9)
+    sel = (f >= band[0]) & (f <= band[1])
+    above = sel & (background > FLOOR_MARGIN * np.percentile(background[sel], 10))
+    peaks = signal.argrelmax(np.where(above, np.log(np.maximum(ratio, 1e-300)), -np.inf),
+                             order=12)[0]
+    peaks = peaks[above[peaks]]
+    peaks = peaks[np.argsort(-ratio[peaks])][:n_modes]
+    return np.sort(np.concatenate([f[peaks], np.geomspace(band[0] * 1.5, band[1] * 0.9,
+                                                          n_modes - peaks.size)])), ratio
 
 
 def _fit_path(f: np.ndarray, spectra: Sequence[tuple[np.ndarray, np.ndarray]],
@@ -349,29 +367,26 @@ def _fit_path(f: np.ndarray, spectra: Sequence[tuple[np.ndarray, np.ndarray]],
         targets.append(np.log10(np.maximum(background, 1e-300)))
         sources.append(ndimage.median_filter(s_force, size=FIT_MEDIAN_BINS, mode="nearest"))
     background = np.mean(backgrounds, axis=0)
-    ratio = ndimage.uniform_filter1d(np.mean([b / np.maximum(sb, 1e-300) for b, sb in
-                                              zip(backgrounds, sources)], axis=0), 9)
     # starting modes: the largest local maxima of |H|^2 ~ P / S_F in the band where the
     # record stands above its floor (its lowest decile there), spread evenly over the rest of
-    # the band when there are fewer
-    above = sel & (background > FLOOR_MARGIN * np.percentile(background[sel], 10))
-    peaks = signal.argrelmax(np.where(above, np.log(np.maximum(ratio, 1e-300)), -np.inf),
-                             order=12)[0]
-    peaks = peaks[above[peaks]]
-    peaks = peaks[np.argsort(-ratio[peaks])][:n_modes]
-    f0 = np.sort(np.concatenate([f[peaks], np.geomspace(band[0] * 1.5, band[1] * 0.9,
-                                                        n_modes - peaks.size)]))
-    r0 = np.sqrt(np.interp(f0, f, ratio)) * 2 * ZETA_START
-    scale = float(np.median(r0))
+    # the band when there are fewer; of the records together and, with several, of each alone
+    # (the sources differ with the speed, so the mean ratio can blur a weak mode away: the
+    # least squares then starts from each and keeps the best)
+    starts = [_starting_frequencies(f, band, background, np.mean(
+        [b / np.maximum(sb, 1e-300) for b, sb in zip(backgrounds, sources)], axis=0), n_modes)]
+    if len(spectra) > 1:
+        starts += [_starting_frequencies(f, band, b, b / np.maximum(sb, 1e-300), n_modes)
+                   for b, sb in zip(backgrounds, sources)]
+    ratio = starts[0][1]
+    scale = float(np.median(np.sqrt(np.interp(starts[0][0], f, ratio)) * 2 * ZETA_START))
     sel_bg = background[sel]
     n0 = float(np.median(sel_bg[-max(1, sel_bg.size // 20):])) * 0.1
     k = n_modes
-    x0 = np.concatenate([np.log(f0), np.full(k, math.log(ZETA_START)), r0 / scale,
-                         [math.log(max(n0, 1e-300))]])
     lo = np.concatenate([np.full(k, math.log(band[0])), np.full(k, math.log(ZETA_BOUNDS[0])),
-                         np.full(k, -1e3), [x0[-1] - 60]])
+                         np.full(k, -1e3), [math.log(max(n0, 1e-300)) - 60]])
     hi = np.concatenate([np.full(k, math.log(band[1] * 1.15)),
-                         np.full(k, math.log(ZETA_BOUNDS[1])), np.full(k, 1e3), [x0[-1] + 60]])
+                         np.full(k, math.log(ZETA_BOUNDS[1])), np.full(k, 1e3),
+                         [math.log(max(n0, 1e-300)) + 60]])
 
     def modes_of(v: np.ndarray) -> list[Mode]:
         return [Mode(float(math.exp(v[i])), float(math.exp(v[k + i])), float(v[2 * k + i] * scale))
@@ -386,8 +401,15 @@ def _fit_path(f: np.ndarray, spectra: Sequence[tuple[np.ndarray, np.ndarray]],
         return np.concatenate([(np.log10(q[m]) - t[m]) * 10.0
                                for q, m, t in zip(psd, masks, targets)])
 
-    sol = optimize.least_squares(residual, np.clip(x0, lo + 1e-6, hi - 1e-6), bounds=(lo, hi),
-                                 x_scale="jac", max_nfev=MAX_NFEV)
+    sol = None
+    for f0, start_ratio in starts:
+        r0 = np.sqrt(np.interp(f0, f, start_ratio)) * 2 * ZETA_START
+        x0 = np.concatenate([np.log(f0), np.full(k, math.log(ZETA_START)), r0 / scale,
+                             [math.log(max(n0, 1e-300))]])
+        tried = optimize.least_squares(residual, np.clip(x0, lo + 1e-6, hi - 1e-6),
+                                       bounds=(lo, hi), x_scale="jac", max_nfev=MAX_NFEV)
+        if sol is None or tried.cost < sol.cost:
+            sol = tried
     r = sol.fun
     s2 = float(r @ r) / max(1, r.size - sol.x.size)
     sd = np.sqrt(np.maximum(np.diag(np.linalg.pinv(sol.jac.T @ sol.jac) * s2), 0.0))

@@ -14,7 +14,12 @@ whatever the DAQ's rate. A record below it is refused.
 **Features** (:data:`FEATURES`, :func:`window_features`): what the monitor computes on the
 window (:func:`~bearing_ros.analysis.diagnostics.analyze` with the default settings, at the
 stated speed, with the stated geometry), each independent of the signal's unit and scale, so
-that neither a record in g nor one whose unit is not stated needs a calibration:
+that neither a record in g nor one whose unit is not stated needs a calibration. Each window is
+analysed scaled to unit RMS: the analysis's last digits are not quite independent of the
+signal's scale where a comb is certain (measured: a simulated outer-race window scored 838 as
+given and 845 at 0.3 times it), and where two bands are both certain for a family the one whose
+lines are measured could follow the unit (measured on the CWRU rig's outer race, 0.5 s: the
+1-2 kHz cell as given, 2-3 kHz in g):
 
 - ``kurtosis``, ``crest_factor``: of the window;
 - ``entropy``, ``centroid_hz``: spectral shape (0-2 kHz);
@@ -22,9 +27,7 @@ that neither a record in g nor one whose unit is not stated needs a calibration:
   second harmonics and the sidebands) over its local background, log10 (floored at 1e-3);
 - ``score_<family>``: the monitor's comb evidence for outer, inner, ball and cage (-log10 of the
   alignment null's p, :class:`~bearing_ros.analysis.decision.FaultDecision`), capped at
-  :data:`SCORE_CAP` (beyond it a comb is certain, and the analysis's last digits there are not
-  quite independent of the signal's scale: measured, a simulated outer-race window scored 838 as
-  given and 845 at 0.3 times it);
+  :data:`SCORE_CAP` (beyond it a comb is certain);
 - ``called_<fault>``: the monitor's own fault call (1 where it calls outer, inner or ball, else
   0; :attr:`~bearing_ros.analysis.decision.FaultDecision.fault`), the rules that weigh those
   scores against each other, the speed and the impacts' depth.
@@ -138,8 +141,12 @@ def at_analysis_rate(x: np.ndarray, fs_hz: float) -> np.ndarray:
 def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
                     shaft_hz: np.ndarray | None = None) -> np.ndarray:
     """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit; ``shaft_hz``:
-    the speed of every sample, rev/s, for a window whose speed varies)."""
-    a = analyze(x, ANALYSIS_FS_HZ, bearing, rpm, shaft_hz=shaft_hz)
+    the speed of every sample, rev/s, for a window whose speed varies). The window is first
+    scaled to unit RMS, so that the analysis's absolute floors meet the same numbers whatever
+    the unit and gain (see the module)."""
+    x = np.asarray(x, dtype=float)
+    a = analyze(x / math.sqrt(float(np.mean(x * x))), ANALYSIS_FS_HZ, bearing, rpm,
+                shaft_hz=shaft_hz)
     f = a.features
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
@@ -187,6 +194,20 @@ def training_set(dataset: Any, bearing: Bearing) -> Training:
         for name in manifest.column("rig").to_numpy(zero_copy_only=False).astype(str):
             rigs[name] = rigs.get(name, 0) + 1
     return Training(rows, condition, rigs)
+
+
+def simulated_calls(training: Training) -> dict[str, dict[str, int]]:
+    """``calls[condition][call]``: how the monitor's own fault call (the ``called_*``
+    features) judged the simulated records of each condition (``none``: no fault called), a
+    check of the dataset's realism that needs no real record (a healthy bearing should not be
+    called a fault)."""
+    cols = [FEATURES.index(f"called_{c}") for c in FAULT_CALLS]
+    out: dict[str, dict[str, int]] = {}
+    for label, row in zip(training.labels, training.features[:, cols]):
+        called = next((c for c, v in zip(FAULT_CALLS, row) if v == 1.0), "none")
+        counts = out.setdefault(str(label), {c: 0 for c in ("none", *FAULT_CALLS)})
+        counts[called] += 1
+    return out
 
 
 def tested_records(folder: Path, exclude: Iterable[str] = ()) -> list[LabelledRecord]:

@@ -65,6 +65,7 @@ def run(args: argparse.Namespace) -> int:
             "rigs": training.rigs or {"(none: the paper's rig)": int(training.labels.size)},
             "ranges": varied, "duration_s": spec.duration_s, "fs_hz": spec.fs_hz,
             "real_records_in_training": 0, "features": list(transfer.FEATURES),
+            "monitor_calls_on_training": transfer.simulated_calls(training),
             "analysis_fs_hz": transfer.ANALYSIS_FS_HZ,
             "classifier": f"StandardScaler + RandomForestClassifier({transfer.TREES} trees, "
                           f"random_state {transfer.RANDOM_STATE})"}
@@ -82,6 +83,9 @@ def run(args: argparse.Namespace) -> int:
     print("ranges: " + ("; ".join(f"{q} {d}" for q, d in varied.items()) or "none"))
     print(f"classifier: {seen['classifier']} on {len(transfer.FEATURES)} features of "
           f"{spec.duration_s:g} s windows at {transfer.ANALYSIS_FS_HZ:g} Hz")
+    print("the monitor's own call on the simulated records: " + "; ".join(
+        f"{label} " + ", ".join(f"{n} {c}" for c, n in calls.items() if n)
+        for label, calls in seen["monitor_calls_on_training"].items()))
     for r in results:
         print(f"\n{r.folder}: {r.windows} windows of {r.records} records")
         for line in transfer.table_lines(r):

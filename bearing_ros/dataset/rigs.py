@@ -16,7 +16,10 @@ quantity (fixed, ``[low, high]`` or ``{choice: [...]}``, default 1, ranges in
 - ``surface_scale``: the races' waviness and roughness times it (the healthy bearing's own
   background);
 - ``tone_scale``: every tone's amplitude times it (the rig's other machines' lines);
-- ``daq_noise_scale``: the DAQ's noise density times it (the sensor's floor).
+- ``daq_noise_scale``: the DAQ's noise density times it (the sensor's floor);
+- ``spacing_scale``: the balls' spacing error (``surface.spacing_deg``) times it (how far the
+  healthy bearing's envelope is from repeating at the ball pass; added later, so its variate
+  comes last: :data:`LATER_RIG_QUANTITIES`).
 
 A factor on a rig that lacks the part (no modes, no tones) changes nothing. The rig file's name
 and every drawn factor are columns of the manifest.
@@ -34,8 +37,12 @@ from ..limits import LIMITS
 from ..physics.rig import Realism, Rig, limit_name, load_rig_file
 
 RIG_QUANTITIES: tuple[str, ...] = ("mode_freq_scale", "mode_zeta_scale", "mode_gain_scale",
-                                   "surface_scale", "tone_scale", "daq_noise_scale")
+                                   "surface_scale", "tone_scale", "daq_noise_scale",
+                                   "spacing_scale")
 """The factors on a rig's sources and chain a spec may fix or draw (see the module)."""
+LATER_RIG_QUANTITIES: tuple[str, ...] = ("spacing_scale",)
+"""The factors added after the spec's first release (drawn after every other quantity:
+:data:`~bearing_ros.dataset.spec.LATER_QUANTITIES`)."""
 RIG_DEFAULTS: dict[str, float] = {q: 1.0 for q in RIG_QUANTITIES}
 SCALED: dict[str, tuple[tuple[str, str], ...]] = {
     "mode_freq_scale": (("modes", "f_hz"),),
@@ -44,6 +51,7 @@ SCALED: dict[str, tuple[tuple[str, str], ...]] = {
     "surface_scale": (("surface", "waviness_um"), ("surface", "roughness_um")),
     "tone_scale": (("tones", "amp_m_s2"),),
     "daq_noise_scale": (("daq", "noise_m_s2_per_rthz"),),
+    "spacing_scale": (("surface", "spacing_deg"),),
 }
 """The rig-file fields (section, key) each factor multiplies."""
 

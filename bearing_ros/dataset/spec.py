@@ -71,7 +71,8 @@ from ..physics.bearing import BearingError, fault_frequencies, get_bearing
 from ..limits import ANALYSED_RPM, LIMITS
 from ..physics.model import CONDITIONS, DEFECT_PROFILES, OPERATING_LIMITS, Operating, Structure
 from ..physics.rig import STRUCTURE_KEYS, SWITCHES
-from .rigs import RIG_DEFAULTS, RIG_QUANTITIES, RigFile, check_factors, load_rig
+from .rigs import (LATER_RIG_QUANTITIES, RIG_DEFAULTS, RIG_QUANTITIES, RigFile, check_factors,
+                   load_rig)
 
 SPALL_QUANTITIES: tuple[str, ...] = ("defect_angle_deg",)
 """Where a race spall sits (an :class:`Operating` field added after the others: its variate comes
@@ -89,10 +90,11 @@ SPEED_QUANTITIES: tuple[str, ...] = ("rpm_end_ratio",)
 after the others: its variate follows the rig's and the profile's
 (:func:`~bearing_ros.dataset.plan.record_words`), and at its default it is left out of
 :meth:`Spec.canonical`, so a spec without it makes the records and fingerprint it made before."""
-LATER_QUANTITIES: tuple[str, ...] = SPEED_QUANTITIES + SPALL_QUANTITIES
+LATER_QUANTITIES: tuple[str, ...] = SPEED_QUANTITIES + SPALL_QUANTITIES + LATER_RIG_QUANTITIES
 """The quantities added after the first release of the spec, in the order they were added."""
 QUANTITIES: tuple[str, ...] = (OPERATING_QUANTITIES + SIGNAL_QUANTITIES + STRUCTURE_QUANTITIES
-                               + RIG_QUANTITIES + LATER_QUANTITIES)
+                               + tuple(q for q in RIG_QUANTITIES if q not in LATER_QUANTITIES)
+                               + LATER_QUANTITIES)
 """Every quantity a spec may fix, draw or put on the grid, in the order records draw them."""
 SIGNAL_DEFAULTS: dict[str, float] = {"noise_rms": 0.0, "cage_slip": 0.0, "sensor_gain": 1.0}
 DEFAULTS: dict[str, float] = {**{q: float(getattr(Operating, q)) for q in OPERATING_LIMITS},

@@ -17,38 +17,39 @@ surface:
   waves_split: 20
   waves_max: 1000
   seed: 1
+  spacing_deg: 0.4
 daq:
-  noise_m_s2_per_rthz: 4.6254723004563345e-05
+  noise_m_s2_per_rthz: 4.292859237802479e-05
   clip_m_s2: 0.0
   lsb_m_s2: 0.0
 modes:
-- f_hz: 280.13589751128484
-  zeta: 0.2542883417402828
-  participation_m_s2_per_n: -0.03076307813975096
-- f_hz: 348.28190716071157
-  zeta: 0.1929907204858399
-  participation_m_s2_per_n: 0.028998001703622902
-- f_hz: 1239.715672102646
-  zeta: 0.05544916044995998
-  participation_m_s2_per_n: 0.0011886035253158044
-- f_hz: 1606.1435036429866
-  zeta: 0.028969869757188328
-  participation_m_s2_per_n: 0.0004813763548575663
-- f_hz: 1839.355889428171
-  zeta: 0.06793220006847442
-  participation_m_s2_per_n: -0.002925183535100226
-- f_hz: 4156.881931781432
-  zeta: 0.19069765363923516
-  participation_m_s2_per_n: -0.0029609599504855154
-- f_hz: 4214.505024526967
-  zeta: 0.0062643684335598445
-  participation_m_s2_per_n: 5.1150665158318903e-05
-- f_hz: 4645.728964274237
-  zeta: 0.03895146258549795
-  participation_m_s2_per_n: -0.0012025487381296092
-- f_hz: 4792.591226233524
-  zeta: 0.013151243949814628
-  participation_m_s2_per_n: -0.0002059406004445512
+- f_hz: 253.00463917056786
+  zeta: 0.26770101380656147
+  participation_m_s2_per_n: -0.020531551124972732
+- f_hz: 342.3567591206212
+  zeta: 0.15123669711242435
+  participation_m_s2_per_n: 0.019633693803652565
+- f_hz: 1286.3312113072468
+  zeta: 0.08329596532836306
+  participation_m_s2_per_n: 0.0014991308926391173
+- f_hz: 1683.4909578949796
+  zeta: 0.06446774401398896
+  participation_m_s2_per_n: 0.0015093610701489323
+- f_hz: 1935.5131069869785
+  zeta: 0.022730405001230924
+  participation_m_s2_per_n: -0.0005628215189818192
+- f_hz: 2229.723690159092
+  zeta: 0.17585857942784044
+  participation_m_s2_per_n: -0.0021447463265727514
+- f_hz: 4136.219634340391
+  zeta: 0.09662927528116895
+  participation_m_s2_per_n: 0.0013202780538357477
+- f_hz: 4702.510027605621
+  zeta: 0.022149136137079414
+  participation_m_s2_per_n: -0.0005964453901218075
+- f_hz: 4816.753742814917
+  zeta: 0.03248760182003701
+  participation_m_s2_per_n: -0.0011078155762525316
 fitted_on:
   band_hz:
   - 100.0
@@ -56,7 +57,7 @@ fitted_on:
   bearing: '6205'
   channel: y
   clearance_um: 10.0
-  fit_rms_db: 1.853
+  fit_rms_db: 1.617
   fitted: modes (f, zeta, participation times the prior surface), sensor noise floor,
     tones
   fs_hz: 51200.0
@@ -65,8 +66,9 @@ fitted_on:
   rpm: 900.0
   work_fs_hz: 12800.0
 not_identified:
-- 'surface: the prior (waviness 0.1 um, roughness 0.03 um); a healthy record fixes
-  only its product with the participations, so a fault''s impact level is not predicted'
+- 'surface: the prior (waviness 0.1 um, roughness 0.03 um, ball spacing 0.4 deg RMS);
+  a healthy record fixes only its product with the participations, so a fault''s impact
+  level is not predicted'
 - 'sensor_gain: 1, the record''s unit (degenerate with the participations)'
 - 'machine: off (a broadband machine force is not separable from the bearing''s own
   background in a healthy record)'
@@ -74,9 +76,3 @@ not_identified:
   fixed only relative to each other)'
 - 'jitter: off (a healthy record has no impacts to time)'
 - 'daq.clip_m_s2: 0 (a clipped record is refused, so its range is not seen)'
-- 'mode at 280 Hz: kept for the spectrum''s shape, not identified (sd of log f, zeta,
-  |r|: 0.14, 0.19, 1)'
-- 'mode at 348 Hz: kept for the spectrum''s shape, not identified (sd of log f, zeta,
-  |r|: 0.078, 0.34, 1.1)'
-- 'mode at 4215 Hz: kept for the spectrum''s shape, not identified (sd of log f, zeta,
-  |r|: 0.019, 7.6, 4.3)'

@@ -25,3 +25,4 @@ mode_gain_scale: [0.3, 3.0]
 surface_scale: [0.3, 3.0]
 tone_scale: [0.0, 2.0]
 daq_noise_scale: [0.3, 3.0]
+spacing_scale: [0.5, 2.5]     # the rig's ball spacing (prior 0.4 deg RMS: 1 % of the ball pass) 0.2-1 deg
