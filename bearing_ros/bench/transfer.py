@@ -143,10 +143,11 @@ def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
     """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit; ``shaft_hz``:
     the speed of every sample, rev/s, for a window whose speed varies). The window is first
     scaled to unit RMS, so that the analysis's absolute floors meet the same numbers whatever
-    the unit and gain (see the module)."""
+    the unit and gain (see the module; an all-zero window goes as it is, for ``analyze`` to
+    refuse)."""
     x = np.asarray(x, dtype=float)
-    a = analyze(x / math.sqrt(float(np.mean(x * x))), ANALYSIS_FS_HZ, bearing, rpm,
-                shaft_hz=shaft_hz)
+    rms = math.sqrt(float(np.mean(x * x)))
+    a = analyze(x / rms if rms > 0 else x, ANALYSIS_FS_HZ, bearing, rpm, shaft_hz=shaft_hz)
     f = a.features
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,

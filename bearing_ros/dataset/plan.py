@@ -9,9 +9,9 @@ shard or which worker runs it:
   so randomising one more quantity leaves the others' draws as they were), then one for the
   rig file (a spec with several: each equally likely), one for the spall profile (a spec
   drawing among several: each equally likely) and last those of
-  :data:`~bearing_ros.dataset.spec.LATER_QUANTITIES` (the speed's, then the spall position's,
-  added later: the words before are those of a plan without them). A record of a rig file
-  takes its structure (:mod:`~bearing_ros.dataset.rigs`).
+  :data:`~bearing_ros.dataset.spec.LATER_QUANTITIES` (the speed's, the spall position's, then
+  the balls' spacing factor, added later: the words before are those of a plan without them).
+  A record of a rig file takes its structure (:mod:`~bearing_ros.dataset.rigs`).
 * Random specs cycle through the conditions (record r has ``conditions[r % len]``: the labels are
   balanced); grid specs run through every combination of the grid's axes in
   :data:`~bearing_ros.dataset.spec.QUANTITIES` order (the last axis fastest), ``repeats``
