@@ -20,8 +20,9 @@ fault's. With offsets a wave q per turn adds up over the balls with the phases `
 ``q * rms >> 1`` (roughness: a 0.4 deg RMS is 2 rad at q = 300) incoherently, its power spread
 over the cage's harmonics, while the long waves (waviness, q * rms << 1) keep their ball-pass
 lines. The offsets are applied to the profile lookups only: in the contact geometry (cos and
-sin of the ball's angle) and the spall's timing a fraction of a degree changes the force by a
-fraction of a percent, and the kernel's spall logic keeps the exact pitch.
+sin of the ball's angle) a fraction of a degree changes the force's projections by under 1 %,
+and in a spall's timing it would move each impact by about 1 % of the ball-pass period, a
+jitter the cage slip already stands for, so the kernel's spall logic keeps the exact pitch.
 """
 
 from __future__ import annotations
