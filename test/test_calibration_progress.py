@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from bearing_ros.analysis.calibration import CalibrationSettings, Calibrator
 from bearing_ros.analysis.calibration.settings import OperatingPoint
@@ -83,6 +84,7 @@ for condition in ("normal", "outer", "inner"):
 """
 
 
+@pytest.mark.slow  # about 5 s of calibration
 def test_an_aborted_calibration_keeps_the_banks_it_finished(tmp_path) -> None:
     """The banks made before SIGKILL stay in the cache; the one under way leaves its lock
     file, which blocks nobody: the next calibrator makes only the banks missing."""

@@ -291,6 +291,7 @@ def test_directories_are_checked_before_any_work(tmp_path, reference) -> None:
         bd.open(tmp_path)
 
 
+@pytest.mark.slow  # about 5 s: a worker killed mid-shard, then the run resumed
 def test_resume_after_a_killed_run(tmp_path, client, reference) -> None:
     """SIGKILL the command mid-run (cluster and all), then resume: the shards it finished are
     kept, the rest made, and the result is byte for byte the uninterrupted run's. A shard

@@ -100,7 +100,8 @@ def test_matches_reference(condition: str, rpm: float, clearance_um: float) -> N
 
 
 @pytest.mark.parametrize("condition, depth_mm", [
-    ("outer", 0.1), pytest.param("inner", 0.1, marks=pytest.mark.slow), ("ball", 0.1),
+    ("outer", 0.1), pytest.param("inner", 0.1, marks=pytest.mark.slow),
+    pytest.param("ball", 0.1, marks=pytest.mark.slow),
     pytest.param("outer", 0.008, marks=pytest.mark.slow)])
 def test_geometric_spall_matches_reference(condition: str, depth_mm: float) -> None:
     """The geometric profile (the drop follows the ball over the edges; 0.008 mm: the floor in
@@ -151,7 +152,8 @@ def test_ball_impacts_follow_the_load_zone() -> None:
 
 
 @pytest.mark.parametrize("condition, angle_deg", [
-    ("outer", 60.0), pytest.param("inner", 120.0, marks=pytest.mark.slow)])
+    pytest.param("outer", 60.0, marks=pytest.mark.slow),
+    pytest.param("inner", 120.0, marks=pytest.mark.slow)])
 def test_spall_off_the_load_zone_matches_reference(condition: str, angle_deg: float) -> None:
     """A race spall at ``defect_angle_deg`` from the load-zone centre (no clearance: at 60 deg a
     ball still carries a third of the bottom one's load there) against the reference."""

@@ -132,6 +132,7 @@ def test_bad_input_is_refused_in_one_line_before_any_work(tmp_path, capsys, chan
     assert not out.exists()
 
 
+@pytest.mark.slow  # about 8 s; the shipped specs' run below covers the command too
 @needs_sklearn
 def test_end_to_end_on_a_tiny_dataset_and_real_folder(tmp_path, capsys, monkeypatch) -> None:
     monkeypatch.setattr(transfer, "TREES", 100)  # the wiring, not the figure: a smaller forest
