@@ -5,6 +5,8 @@ it was."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from scipy import signal
@@ -85,7 +87,7 @@ def test_ball_offsets_have_their_rms_no_mean_and_come_from_the_seed() -> None:
     assert np.sqrt(np.mean(d * d)) == pytest.approx(np.radians(0.5), rel=1e-12)
     assert abs(d.mean()) < 1e-15 and np.unique(d).size == 9
     np.testing.assert_array_equal(d, ball_offsets(SPACED, 9))
-    assert not np.array_equal(d, ball_offsets(Surface(**{**SPACED.__dict__, "seed": 8}), 9))
+    assert not np.array_equal(d, ball_offsets(replace(SPACED, seed=8), 9))
     np.testing.assert_array_equal(ball_offsets(SURFACE, 9), np.zeros(9))
 
 
