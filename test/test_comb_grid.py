@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bearing_ros.analysis.comb_grid import chi2_tail, pairwise_sum
-from bearing_ros.analysis.lines import ODD_LINE_TAIL, LineField, families, normalised
+from bearing_ros.analysis.lines import ODD_LINE_TAIL, LineField, families, normalised, row_reach
 from bearing_ros.physics.bearing import fault_frequencies, get_bearing
 
 
@@ -122,3 +122,27 @@ def test_the_per_row_comb_kernel_is_numpys_to_the_bit(family: str) -> None:
         assert c.log10_tail == python_tail(float(x[b]), 2 * fam.multiples.size)
         for got, want in ((c.q, q[b]), (c.freqs_hz, freqs[b]), (c.u, u[b])):
             assert got.tobytes() == want.tobytes()
+
+
+def test_a_rows_spectrum_ends_at_its_reach() -> None:
+    """A row that holds its band's spectrum only up to bin ``R`` (zero beyond: a narrow band's
+    squared envelope) is normalised and counted as the row cut at ``R``: the running median
+    over its own bins, ``q`` 0 beyond, and a line population (the tail) of its own bins only,
+    not of zeros that would make every line look rarer."""
+    rng = np.random.default_rng(5)
+    power = rng.exponential(size=(2, 1200))
+    power[1, 700:] = 0.0
+    reach = row_reach(power)
+    assert reach.tolist() == [1200, 700] and row_reach(np.zeros((1, 9))).tolist() == [0]
+    q = normalised(power, 30, reach)
+    np.testing.assert_array_equal(q[0], normalised(power[:1], 30)[0])
+    np.testing.assert_array_equal(q[1, :700], normalised(power[1:, :700], 30)[0])
+    assert not q[1, 700:].any()
+    field = LineField(q, 1.0, 20.0, 1100.0, reach=reach)
+    cut = LineField(q[1:, :701], 1.0, 20.0, 1100.0)  # (its last bin: a neighbour, not a line)
+    assert field.n[1] == cut.n[0] == 700 - 20
+    assert field.sorted[1][np.isfinite(field.sorted[1])].tolist() == \
+        cut.sorted[0][np.isfinite(cut.sorted[0])].tolist()
+    assert field.tail(np.array([[3.0], [3.0]]))[1, 0] == cut.tail(np.array([[3.0]]))[0, 0]
+    whole = LineField(q, 1.0, 20.0, 1100.0)  # without the reach: the zeros count
+    assert whole.tail(np.array([[3.0], [3.0]]))[1, 0] < field.tail(np.array([[3.0], [3.0]]))[1, 0]

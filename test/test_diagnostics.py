@@ -82,6 +82,45 @@ def test_squared_envelope_of_am_signal_matches_analytic_lines() -> None:
     assert at(3 * fm) < 1e-6
 
 
+def test_squared_envelope_spectrum_is_scipys_hilbert_and_zero_beyond_the_bands_width() -> None:
+    """Below the band's width ``W`` the spectrum is that of ``|hilbert(x_band)|^2`` at the full
+    rate (SciPy's analytic signal, an independent construction); from ``W`` on the squared
+    envelope holds nothing, and the spectrum is exactly zero there, not the transform's rounding
+    (whose pattern would change with the signal's unit)."""
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(6000)
+    band = (2000.0, 3000.0)
+    ses = squared_envelope_spectrum(x, FS, band)
+    spec = np.fft.rfft(x - x.mean())
+    f = np.fft.rfftfreq(x.size, 1 / FS)
+    keep = (f >= band[0]) & (f <= band[1])
+    width = int(keep.sum())
+    env = np.abs(signal.hilbert(np.fft.irfft(np.where(keep, spec, 0), x.size))) ** 2
+    ref = 2 * np.abs(np.fft.rfft(env - env.mean())) / env.size
+    peak = ref[1:width].max()
+    np.testing.assert_allclose(ses.amplitude[1:width], ref[1:width], rtol=0, atol=1e-9 * peak)
+    assert ses.amplitude.size > width and not ses.amplitude[width:].any()
+    assert np.abs(ref[width:]).max() < 1e-12 * peak  # (the reference's own rounding)
+
+
+def test_the_analysis_reads_the_same_in_any_unit() -> None:
+    """A record in g, in m/s^2 and from a sensor reading 3 times high: the same call and band,
+    the same evidence and the same line ratios. (This inner-race train's 2-4 kHz band read
+    3-4 kHz in g while the bins beyond a band's width held the transform's rounding.)"""
+    nom = fault_frequencies(B6205, 1797)
+    x = impulse_train(nom.bpfi_hz, duration_s=1.0, seed=4, noise=0.3, modulation_hz=nom.fr_hz,
+                      depth=0.8)
+    ref = analyze(x, FS, B6205, 1797)
+    assert ref.decision.fault == "inner"
+    for scale in (1 / 9.80665, 3.0):
+        a = analyze(x * scale, FS, B6205, 1797)
+        assert (a.decision.fault, a.band_hz) == (ref.decision.fault, ref.band_hz)
+        for name, e in a.evidence.families.items():
+            assert e.log10_p == pytest.approx(ref.evidence.families[name].log10_p, rel=1e-9)
+        for key in ("bpfo_ratio", "bpfi_ratio", "bsf_ratio", "fr_ratio"):
+            assert a.features[key] == pytest.approx(ref.features[key], rel=1e-6)
+
+
 def test_kurtogram_finds_the_impulsive_band_and_zero_for_noise() -> None:
     rng = np.random.default_rng(2)
     noise = rng.standard_normal(2 ** 16)

@@ -29,7 +29,7 @@ import numpy as np
 from ..physics.bearing import FaultFrequencies
 from .diagnostics_config import DiagnosticsConfig
 from .lines import (KIN, ODD_LINE_TAIL, Comb, LineField, families, forest, mains_bins,
-                    normalised)
+                    normalised, row_reach)
 from .speed import Shaft
 
 POPULATION_SPAN = 3.0
@@ -85,8 +85,9 @@ class Evidence:
 
 def normalised_powers(powers: np.ndarray, df: float, nom: FaultFrequencies) -> np.ndarray:
     """The normalised power (:func:`~bearing_ros.analysis.lines.normalised`) of each row of
-    ``powers`` (bin ``df`` Hz), over :data:`BACKGROUND_ORDERS` shaft orders."""
-    return normalised(powers, max(15, int(BACKGROUND_ORDERS * nom.fr_hz / df)))
+    ``powers`` (bin ``df`` Hz), over :data:`BACKGROUND_ORDERS` shaft orders, each over its own
+    band's reach (:func:`~bearing_ros.analysis.lines.row_reach`)."""
+    return normalised(powers, max(15, int(BACKGROUND_ORDERS * nom.fr_hz / df)), row_reach(powers))
 
 
 @functools.lru_cache(maxsize=1024)
@@ -132,6 +133,7 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
                                  & (np.abs(freqs - k * fr) <= 1.5 * df + k * 0.5 * df / 8))
     if qs is None:
         qs = normalised_powers(powers, df, nom)
+    reach = row_reach(powers)
     f_hi = max(REFERENCE_HZ, 1.05 * max(f.multiples.max() * f.f0_hz for f in fams.values()) * hi)
     f_hi = min(f_hi, (n_bins - 2) * df)
     f_lo = 0.3 * nom.ftf_hz
@@ -144,7 +146,7 @@ def envelope_evidence(powers: np.ndarray, means: np.ndarray, df: float, nom: Fau
         p_lo = max(f_lo, 0.5 * float(mult.min()) * fam.f0_hz * lo)
         p_hi = min(f_hi, max(POPULATION_SPAN * float(mult.max()) * fam.f0_hz * hi,
                              POPULATION_MIN_HZ))
-        field = LineField(qs, df, p_lo, p_hi, exclude)
+        field = LineField(qs, df, p_lo, p_hi, exclude, reach)
         combs = field.comb(name, mult, fam.f0_hz, lo, hi, exclude, ODD_LINE_TAIL, fam.h)
         found = [c.x > 0 for c in combs]
         if any(found):  # again at its speed, without its own forest in the population

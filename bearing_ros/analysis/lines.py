@@ -63,13 +63,29 @@ _NO_ROWS = np.zeros((0, 0), dtype=bool)
 # --- statistics ---------------------------------------------------------------------------------
 
 
-def normalised(power: np.ndarray, half_width: int) -> np.ndarray:
+def normalised(power: np.ndarray, half_width: int, reach: np.ndarray | None = None
+               ) -> np.ndarray:
     """``q = P / (running median / ln 2)`` along the last axis (``2 half_width + 1`` bins): Exp(1)
-    where ``P`` is locally the periodogram of Gaussian noise."""
+    where ``P`` is locally the periodogram of Gaussian noise. ``reach``: per row (of ``power``
+    as 2-D), the bins its spectrum holds (:func:`row_reach`); the median runs over those only,
+    and ``q`` is 0 beyond them. A bin that is its window's median reads ``ln 2`` exactly, in
+    any unit (``P / P`` is 1; ``P / (P / ln 2)`` is ``ln 2`` give or take the last bit, and
+    which way followed the unit)."""
     rows = power.reshape(-1, power.shape[-1])
+    ends = np.full(len(rows), rows.shape[1]) if reach is None else reach
+    bg = np.zeros(rows.shape)
     # row by row: scipy's filter with a (1, k) footprint is some 10x slower than k on 1-D
-    bg = np.array([median_filter(r, size=2 * half_width + 1, mode="nearest") for r in rows])
-    return power / np.maximum(bg.reshape(power.shape) / LN2, np.finfo(float).tiny)
+    for r, b, end in zip(rows, bg, ends):
+        b[:end] = median_filter(r[:end], size=2 * half_width + 1, mode="nearest")
+    return LN2 * (power / np.maximum(bg.reshape(power.shape), np.finfo(float).tiny))
+
+
+def row_reach(power: np.ndarray) -> np.ndarray:
+    """Per row of ``power`` (rows x bins), one past its last nonzero bin: where the spectrum of
+    its band ends (a band of ``W`` bins has a squared envelope whose spectrum is zero from bin
+    ``W`` on, :func:`~bearing_ros.analysis.spectra.squared_envelope_spectrum`)."""
+    nonzero = power != 0
+    return np.where(nonzero.any(axis=1), power.shape[1] - np.argmax(nonzero[:, ::-1], axis=1), 0)
 
 
 def chi2_log10_tail(x: float, dof: int) -> float:
@@ -118,15 +134,19 @@ class Comb:
 class LineField:
     """Normalised spectra ``q`` (rows: one per band; bin width ``df``, Hz) and the tail ``S(q)``
     of each row's line population over ``[lo_hz, hi_hz)``, ``masked`` bins (1-D, every row) set
-    to 0 (see the module docstring). The rows are searched at once (:meth:`comb`)."""
+    to 0 (see the module docstring); ``reach``: per row, the bins its spectrum holds
+    (:func:`row_reach`); the bins beyond are no part of its population. The rows are searched at
+    once (:meth:`comb`)."""
 
     def __init__(self, q: np.ndarray, df: float, lo_hz: float, hi_hz: float,
-                 masked: np.ndarray | None = None) -> None:
+                 masked: np.ndarray | None = None, reach: np.ndarray | None = None) -> None:
         q = np.atleast_2d(q)
         self.q = q if masked is None else np.where(masked, 0.0, q)
         self.df = df
         n = q.shape[1]
         self.lo, self.hi = max(1, int(lo_hz / df)), min(n - 1, int(hi_hz / df) + 1)
+        self.beyond = None if reach is None or np.all(reach >= self.hi) else \
+            np.arange(n) >= np.asarray(reach)[:, None]
         self._population(None)
 
     def _population(self, out: np.ndarray | None) -> None:
@@ -136,6 +156,8 @@ class LineField:
         share ``s_t`` and scale ``beta`` (:func:`~bearing_ros.analysis.comb_grid.tail_model`).
         """
         from .comb_grid import line_maxima, tail_model  # (numba: loaded on the first field)
+        if self.beyond is not None:
+            out = self.beyond if out is None else out | self.beyond
         vals, size, self.n = line_maxima(self.q, self.lo, self.hi,
                                          _NO_ROWS if out is None else out)
         self.sorted = np.sort(vals, axis=1)
@@ -144,7 +166,7 @@ class LineField:
     def without(self, bins: np.ndarray) -> "LineField":
         """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
         out = LineField.__new__(LineField)
-        out.q, out.df, out.lo, out.hi = self.q, self.df, self.lo, self.hi
+        out.q, out.df, out.lo, out.hi, out.beyond = self.q, self.df, self.lo, self.hi, self.beyond
         out._population(bins)
         return out
 

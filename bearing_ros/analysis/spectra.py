@@ -156,9 +156,18 @@ def squared_envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float,
                               x_fft: np.ndarray | None = None) -> Spectrum:
     """Squared envelope spectrum of ``x`` band-passed to ``band_hz``, in signal units squared:
     the one-sided amplitude spectrum of :func:`band_envelope` with its mean removed, and its
-    ``mean`` that mean. Its resolution is ``fs / len(x)``."""
+    ``mean`` that mean. Its resolution is ``fs / len(x)``.
+
+    A band of ``W`` rfft bins makes a squared envelope whose spectrum is exactly zero from bin
+    ``W`` on (the autocorrelation of the band); the transform leaves rounding there, some 1e-17
+    of the peak amplitude, whose pattern changes with the signal's unit. Those bins are set to
+    zero, so that nothing downstream (a line's background, a normalised power) reads rounding as
+    data."""
     env, fs_env = band_envelope(x, fs_hz, band_hz, x_fft)
-    return _line_spectrum(env, fs_env)
+    ses = _line_spectrum(env, fs_env)
+    lo, hi = _band_bins(x.size, fs_hz, band_hz)
+    ses.amplitude[hi - lo:] = 0.0
+    return ses
 
 
 def plain_envelope_spectrum(x: np.ndarray, fs_hz: float, band_hz: tuple[float, float]
