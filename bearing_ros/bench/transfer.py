@@ -14,12 +14,8 @@ whatever the DAQ's rate. A record below it is refused.
 **Features** (:data:`FEATURES`, :func:`window_features`): what the monitor computes on the
 window (:func:`~bearing_ros.analysis.diagnostics.analyze` with the default settings, at the
 stated speed, with the stated geometry), each independent of the signal's unit and scale, so
-that neither a record in g nor one whose unit is not stated needs a calibration. Each window is
-analysed scaled to unit RMS: the analysis's last digits are not quite independent of the
-signal's scale where a comb is certain (measured: a simulated outer-race window scored 838 as
-given and 845 at 0.3 times it), and where two bands are both certain for a family the one whose
-lines are measured could follow the unit (measured on the CWRU rig's outer race, 0.5 s: the
-1-2 kHz cell as given, 2-3 kHz in g):
+that neither a record in g nor one whose unit is not stated needs a calibration (the analysis
+reads the same in any unit: :func:`~bearing_ros.analysis.spectra.squared_envelope_spectrum`):
 
 - ``kurtosis``, ``crest_factor``: of the window;
 - ``entropy``, ``centroid_hz``: spectral shape (0-2 kHz);
@@ -141,13 +137,8 @@ def at_analysis_rate(x: np.ndarray, fs_hz: float) -> np.ndarray:
 def window_features(x: np.ndarray, bearing: Bearing, rpm: float,
                     shaft_hz: np.ndarray | None = None) -> np.ndarray:
     """The :data:`FEATURES` of one window at :data:`ANALYSIS_FS_HZ` (any unit; ``shaft_hz``:
-    the speed of every sample, rev/s, for a window whose speed varies). The window is first
-    scaled to unit RMS, so that the analysis's absolute floors meet the same numbers whatever
-    the unit and gain (see the module; an all-zero window goes as it is, for ``analyze`` to
-    refuse)."""
-    x = np.asarray(x, dtype=float)
-    rms = math.sqrt(float(np.mean(x * x)))
-    a = analyze(x / rms if rms > 0 else x, ANALYSIS_FS_HZ, bearing, rpm, shaft_hz=shaft_hz)
+    the speed of every sample, rev/s, for a window whose speed varies)."""
+    a = analyze(np.asarray(x, dtype=float), ANALYSIS_FS_HZ, bearing, rpm, shaft_hz=shaft_hz)
     f = a.features
     ratios = [math.log10(max(f[f"{n}_ratio"], RATIO_FLOOR)) for n in line_names()]
     row = [f["kurtosis"], f["crest_factor"], f["entropy"], f["centroid_hz"], *ratios,
