@@ -55,7 +55,7 @@ def test_line_population_threshold_scale_and_tail_row_by_row() -> None:
     qm = np.where(masked, 0.0, q)
     parities = set()
     for b in range(2):
-        seg = qm[b, field.lo - 1:field.hi + 1]
+        seg = qm[b, field.lo - 1:field.ends[b] + 1]
         vals = seg[1:-1]
         s = np.sort(vals[(vals >= seg[:-2]) & (vals >= seg[2:])])
         k = min(max(5, round(0.01 * s.size)), s.size - 1)
@@ -63,8 +63,8 @@ def test_line_population_threshold_scale_and_tail_row_by_row() -> None:
         assert field.q_t[b] == s[-k - 1]
         assert field.beta[b] == max(1.0, float(np.median(s[-k:] - s[-k - 1])) / LN2)
         probe = np.array([0.0, s[s.size // 2], s[-k - 1], s[-1], 2 * s[-1]])
-        emp = np.maximum(s.size - np.searchsorted(s, probe), 1) / (field.hi - field.lo)
-        pot = k / (field.hi - field.lo) * np.exp(-(probe - s[-k - 1]) / field.beta[b])
+        emp = np.maximum(s.size - np.searchsorted(s, probe), 1) / (field.ends[b] - field.lo)
+        pot = k / (field.ends[b] - field.lo) * np.exp(-(probe - s[-k - 1]) / field.beta[b])
         want = np.where(probe > s[-k - 1], np.minimum(pot, emp), emp)
         got = field.tail(np.array([probe, probe, probe]))[b]
         assert np.array_equal(got, want)

@@ -280,19 +280,20 @@ def chi2_tail(x: float, log_factorials: np.ndarray) -> float:
 
 
 @njit(cache=True)
-def line_maxima(q: np.ndarray, lo: int, hi: int, out: np.ndarray
+def line_maxima(q: np.ndarray, lo: int, hi: np.ndarray, out: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per row of ``q`` the bins ``lo .. hi - 1`` that are local maxima (at least both
+    """Per row ``r`` of ``q`` the bins ``lo .. hi[r] - 1`` that are local maxima (at least both
     neighbours) and not in ``out`` (rows x bins; of no rows: none left out), in bin order and
     -inf after them (rows x the most any row has, at least 1); their count; and the bins in
     range not left out (at least 1)."""
-    rows, width = q.shape[0], hi - lo
-    found = np.empty((rows, max(width, 1)))
+    rows = q.shape[0]
+    found = np.empty((rows, max(hi.max() - lo if rows else 1, 1)))
     size = np.zeros(rows, dtype=np.int64)
     count = np.empty(rows, dtype=np.int64)
     for r in range(rows):
         left_out = 0
-        for i in range(lo, hi):
+        width = max(hi[r] - lo, 0)
+        for i in range(lo, hi[r]):
             if out.shape[0] and out[r, i]:
                 left_out += 1
                 continue

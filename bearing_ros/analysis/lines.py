@@ -144,9 +144,9 @@ class LineField:
         self.q = q if masked is None else np.where(masked, 0.0, q)
         self.df = df
         n = q.shape[1]
-        self.lo, self.hi = max(1, int(lo_hz / df)), min(n - 1, int(hi_hz / df) + 1)
-        self.beyond = None if reach is None or np.all(reach >= self.hi) else \
-            np.arange(n) >= np.asarray(reach)[:, None]
+        self.lo = max(1, int(lo_hz / df))
+        ends = np.full(q.shape[0], min(n - 1, int(hi_hz / df) + 1), dtype=np.int64)
+        self.ends = ends if reach is None else np.minimum(ends, reach)  # each row's own
         self._population(None)
 
     def _population(self, out: np.ndarray | None) -> None:
@@ -156,9 +156,7 @@ class LineField:
         share ``s_t`` and scale ``beta`` (:func:`~bearing_ros.analysis.comb_grid.tail_model`).
         """
         from .comb_grid import line_maxima, tail_model  # (numba: loaded on the first field)
-        if self.beyond is not None:
-            out = self.beyond if out is None else out | self.beyond
-        vals, size, self.n = line_maxima(self.q, self.lo, self.hi,
+        vals, size, self.n = line_maxima(self.q, self.lo, self.ends,
                                          _NO_ROWS if out is None else out)
         self.sorted = np.sort(vals, axis=1)
         self.q_t, self.s_t, self.beta = tail_model(self.sorted, size, self.n, POT_SHARE, LN2)
@@ -166,7 +164,7 @@ class LineField:
     def without(self, bins: np.ndarray) -> "LineField":
         """The same spectra whose line populations leave out ``bins`` (rows x bins, bool)."""
         out = LineField.__new__(LineField)
-        out.q, out.df, out.lo, out.hi, out.beyond = self.q, self.df, self.lo, self.hi, self.beyond
+        out.q, out.df, out.lo, out.ends = self.q, self.df, self.lo, self.ends
         out._population(bins)
         return out
 
